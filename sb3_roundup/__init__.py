@@ -1,0 +1,7 @@
+"""sb3-roundup: UAV swarm roundup with GCMSA and MADDPG as Stable-Baselines3 algorithms."""
+
+from sb3_roundup.env import RoundupConfig, make_config, make_vec_env, parallel_env
+
+__version__ = "0.1.0"
+
+__all__ = ["RoundupConfig", "make_config", "make_vec_env", "parallel_env", "__version__"]

@@ -1,0 +1,35 @@
+"""Small batched geometry helpers shared by the simulator, the success test and the controller."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Wrap angles to [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def wall_distances(position: np.ndarray, arena_size: float) -> np.ndarray:
+    """Distances ``(..., 4)`` from points ``(..., 2)`` to the west, east, south and north walls."""
+    x, y = position[..., 0], position[..., 1]
+    return np.stack([x, arena_size - x, y, arena_size - y], axis=-1)
+
+
+def push_out_of_obstacles(position: np.ndarray, obstacle_pos: np.ndarray, clearance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Move points ``(B, K, 2)`` closer than ``clearance`` to an obstacle centre ``(B, O, 2)`` onto that circle.
+
+    This is the emergency manoeuvre of Section 4.1: a body never ends a step inside an obstacle.
+
+    :return: the corrected positions and a ``(B, K)`` mask of the points that were inside.
+    """
+    inside_any = np.zeros(position.shape[:-1], dtype=bool)
+    for o in range(obstacle_pos.shape[1]):  # a handful of obstacles at most
+        offset = position - obstacle_pos[:, None, o, :]
+        dist = np.linalg.norm(offset, axis=-1)
+        inside = dist < clearance
+        if inside.any():
+            unit = np.where(dist[..., None] > 1e-9, offset / np.maximum(dist, 1e-9)[..., None], np.array([1.0, 0.0]))
+            position = np.where(inside[..., None], obstacle_pos[:, None, o, :] + clearance * unit, position)
+            inside_any |= inside
+    return position, inside_any

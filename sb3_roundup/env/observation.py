@@ -1,0 +1,152 @@
+"""The per-agent observation: a flat vector of entity tokens, and the layout that splits it.
+
+Layout for N UAVs, M targets and O obstacles (all values in [-1, 1]; L is the arena side and
+D = L * sqrt(2) its diagonal; positions are in the arena frame, relative to the observing UAV):
+
+==========  =====  =====================================================================
+block       count  fields
+==========  =====  =====================================================================
+own         1      x, y (scaled to [-1, 1]), cos heading, sin heading
+walls       1      distance to the west, east, south, north walls / L
+targets     M      dx / L, dy / L, distance / D, cos heading, sin heading, known, caught
+teammates   N - 1  dx / L, dy / L, distance / D, cos heading, sin heading (other UAVs in index order)
+obstacles   O      dx / L, dy / L, surface distance / D, radius / L
+==========  =====  =====================================================================
+
+A target token is all zeros until some UAV has detected that target (shared detection); once
+known it stays known. Policies should use :class:`ObservationLayout` rather than offsets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sb3_roundup.env.geometry import wall_distances
+
+OWN_FIELDS = ("x", "y", "cos_heading", "sin_heading")
+WALL_FIELDS = ("west", "east", "south", "north")
+TARGET_FIELDS = ("dx", "dy", "distance", "cos_heading", "sin_heading", "known", "caught")
+TEAMMATE_FIELDS = ("dx", "dy", "distance", "cos_heading", "sin_heading")
+OBSTACLE_FIELDS = ("dx", "dy", "surface_distance", "radius")
+
+
+@dataclass(frozen=True)
+class EntityBlock:
+    """``count`` tokens of ``len(fields)`` values each, stored from ``start`` in the flat vector."""
+
+    name: str
+    start: int
+    count: int
+    fields: tuple[str, ...]
+
+    @property
+    def width(self) -> int:
+        return len(self.fields)
+
+    @property
+    def stop(self) -> int:
+        return self.start + self.count * self.width
+
+    def take(self, obs: np.ndarray) -> np.ndarray:
+        """This block's tokens ``(..., count, width)`` from flat observations ``(..., size)`` (numpy or torch)."""
+        return obs[..., self.start : self.stop].reshape(*obs.shape[:-1], self.count, self.width)
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Where each entity's tokens sit in the flat observation vector."""
+
+    own: EntityBlock
+    walls: EntityBlock
+    targets: EntityBlock
+    teammates: EntityBlock
+    obstacles: EntityBlock
+
+    @classmethod
+    def build(cls, n_uavs: int, n_targets: int, n_obstacles: int) -> ObservationLayout:
+        blocks = {}
+        start = 0
+        for name, count, fields in (
+            ("own", 1, OWN_FIELDS),
+            ("walls", 1, WALL_FIELDS),
+            ("targets", n_targets, TARGET_FIELDS),
+            ("teammates", n_uavs - 1, TEAMMATE_FIELDS),
+            ("obstacles", n_obstacles, OBSTACLE_FIELDS),
+        ):
+            blocks[name] = EntityBlock(name, start, count, fields)
+            start = blocks[name].stop
+        return cls(**blocks)
+
+    @property
+    def blocks(self) -> tuple[EntityBlock, ...]:
+        return (self.own, self.walls, self.targets, self.teammates, self.obstacles)
+
+    @property
+    def size(self) -> int:
+        return self.obstacles.stop
+
+    def split(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        """All blocks' tokens, keyed by block name."""
+        return {block.name: block.take(obs) for block in self.blocks}
+
+    def field_index(self, block: str, field: str) -> int:
+        """Column of ``field`` inside a token of ``block`` (e.g. ``("targets", "known")``)."""
+        return getattr(self, block).fields.index(field)
+
+
+def teammate_index(n_uavs: int) -> np.ndarray:
+    """``(N, N - 1)``: for UAV i, the other UAVs in increasing index order."""
+    return np.array([[k for k in range(n_uavs) if k != i] for i in range(n_uavs)], dtype=np.intp).reshape(n_uavs, n_uavs - 1)
+
+
+def build_observations(
+    uav_pos: np.ndarray,
+    uav_heading: np.ndarray,
+    target_pos: np.ndarray,
+    target_heading: np.ndarray,
+    known: np.ndarray,
+    caught: np.ndarray,
+    obstacle_pos: np.ndarray,
+    arena_size: float,
+    obstacle_radius: float,
+    uav_radius: float,
+) -> np.ndarray:
+    """Observations ``(B, N, size)`` float32 for every UAV of every arena, in the layout above."""
+    n_arenas, n_uavs = uav_pos.shape[:2]
+    scale, diagonal = 1.0 / arena_size, 1.0 / (arena_size * np.sqrt(2.0))
+    cos_h, sin_h = np.cos(uav_heading), np.sin(uav_heading)
+    own = np.stack([2.0 * uav_pos[..., 0] * scale - 1.0, 2.0 * uav_pos[..., 1] * scale - 1.0, cos_h, sin_h], axis=-1)
+    walls = wall_distances(uav_pos, arena_size) * scale
+
+    def relative(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        offset = points[:, None, :, :] - uav_pos[:, :, None, :]  # (B, N, K, 2)
+        return offset * scale, np.linalg.norm(offset, axis=-1)
+
+    t_off, t_dist = relative(target_pos)
+    t_known = np.broadcast_to(known[:, None, :], t_dist.shape)
+    targets = np.concatenate(
+        [
+            t_off,
+            (t_dist * diagonal)[..., None],
+            np.broadcast_to(np.stack([np.cos(target_heading), np.sin(target_heading)], axis=-1)[:, None], t_off.shape),
+            np.ones_like(t_dist)[..., None],
+            np.broadcast_to(caught[:, None, :], t_dist.shape)[..., None],
+        ],
+        axis=-1,
+    )
+    targets = targets * t_known[..., None]
+
+    others = teammate_index(n_uavs)
+    mates_pos = uav_pos[:, others]  # (B, N, N-1, 2)
+    m_off = (mates_pos - uav_pos[:, :, None, :]) * scale
+    m_dist = np.linalg.norm(m_off, axis=-1) * (arena_size * diagonal)
+    mates = np.concatenate([m_off, m_dist[..., None], cos_h[:, others][..., None], sin_h[:, others][..., None]], axis=-1)
+
+    o_off, o_dist = relative(obstacle_pos)
+    o_surface = np.maximum(o_dist - obstacle_radius - uav_radius, 0.0) * diagonal
+    obstacles = np.concatenate([o_off, o_surface[..., None], np.full_like(o_surface, obstacle_radius * scale)[..., None]], axis=-1)
+
+    parts = [own, walls, targets.reshape(n_arenas, n_uavs, -1), mates.reshape(n_arenas, n_uavs, -1), obstacles.reshape(n_arenas, n_uavs, -1)]
+    return np.concatenate(parts, axis=-1).astype(np.float32)
