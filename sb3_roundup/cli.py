@@ -12,21 +12,29 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from sb3_roundup.env.config import SCENARIOS, make_config
+from sb3_roundup.env.config import SCENARIOS, RoundupConfig, make_config
 from sb3_roundup.evaluation import JointPolicy, random_policy, record_episode, run_episodes
 
 #: Controllers that need no training, by name.
 BUILTIN_CONTROLLERS = ("scripted", "random")
 
 
-def _controller(name: str, scenario: str, seed: int) -> JointPolicy:
+def _controller(name: str, config: RoundupConfig, seed: int) -> JointPolicy:
     if name == "scripted":
         from sb3_roundup.env.scripted import ScriptedController
 
-        return ScriptedController(make_config(scenario))
+        return ScriptedController(config)
     if name == "random":
         return random_policy(seed)
     raise SystemExit(f"error: unknown controller {name!r}; allowed: {list(BUILTIN_CONTROLLERS)}")
+
+
+def _env_kwargs(args: argparse.Namespace) -> dict:
+    """``--env-kwargs`` as a dict of RoundupConfig overrides (bad JSON is a ValueError, reported cleanly)."""
+    overrides = json.loads(args.env_kwargs) if args.env_kwargs else {}
+    if not isinstance(overrides, dict):
+        raise ValueError(f"--env-kwargs must be a JSON object of RoundupConfig fields, got {args.env_kwargs!r}")
+    return overrides
 
 
 def _check_new_file(path: str | None, overwrite: bool) -> None:
@@ -45,7 +53,11 @@ def cmd_list(args: argparse.Namespace) -> None:
             for key, value in cfg.items():
                 print(f"    {key} = {value}")
     if not args.verbose:
-        shared = ", ".join(f"{k}={v:g}" for k, v in base.items() if k in ("detection_range", "perception_range", "capture_distance", "uav_speed", "target_speed", "dt"))
+        shared = ", ".join(
+            f"{k}={v:g}"
+            for k, v in base.items()
+            if k in ("detection_range", "perception_range", "capture_distance", "uav_speed", "target_speed", "dt")
+        )
         print(f"shared: {shared} (metres, seconds); `sb3-roundup list -v` prints every field")
 
 
@@ -53,11 +65,11 @@ def cmd_enjoy(args: argparse.Namespace) -> None:
     """Run one episode of a controller, print its result, optionally write a GIF and a PNG."""
     _check_new_file(args.gif, args.overwrite)
     _check_new_file(args.png, args.overwrite)
-    overrides = json.loads(args.env_kwargs) if args.env_kwargs else {}
-    policy = _controller(args.algo, args.env, args.seed)
-    episode = record_episode(args.env, policy, seed=args.seed, **overrides)
+    config = make_config(args.env, **_env_kwargs(args))
+    episode = record_episode(config, _controller(args.algo, config, args.seed), seed=args.seed)
     outcome = "success" if episode.success else "failure"
-    print(f"{args.algo} on {args.env} (seed {args.seed}): {outcome} after {episode.length} steps, team episode reward {episode.team_reward:.2f}")
+    print(f"{args.algo} on {args.env} (seed {args.seed}): {outcome} after {episode.length} steps, ", end="")
+    print(f"team episode reward {episode.team_reward:.2f}")
     from sb3_roundup.env.render import save_animation, save_trajectory_plot
 
     if args.png:
@@ -71,12 +83,15 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     """Success rate and team reward of a controller over many seeded episodes."""
     overrides = json.loads(args.env_kwargs) if args.env_kwargs else {}
     for scenario in args.env:
-        stats = run_episodes(scenario, _controller(args.algo, scenario, args.seed), args.n_episodes, seed=args.seed, **overrides)
+        stats = run_episodes(
+            scenario, _controller(args.algo, scenario, args.seed), args.n_episodes, seed=args.seed, **overrides
+        )
         s = stats.summary()
         lo, hi = s["success_ci95"]
         print(
-            f"{args.algo} {scenario}: success {s['success_rate']:.2f} (95% CI {lo:.2f}-{hi:.2f}) over {s['episodes']} episodes, "
-            f"team reward {s['mean_team_reward']:.1f} +- {s['std_team_reward']:.1f}, length {s['mean_length']:.0f}"
+            f"{args.algo} {scenario}: success {s['success_rate']:.2f} (95% CI {lo:.2f}-{hi:.2f}) "
+            f"over {s['episodes']} episodes, team reward {s['mean_team_reward']:.1f} +- {s['std_team_reward']:.1f}, "
+            f"length {s['mean_length']:.0f}"
         )
 
 
@@ -96,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gif", help="write the episode as an animated GIF here")
     p.add_argument("--png", help="write the trajectory plot (Fig. 8-10 style) here")
     p.add_argument("--every", type=int, default=2, help="GIF frame every N steps (default 2)")
-    p.add_argument("--env-kwargs", help='RoundupConfig overrides as JSON, e.g. \'{"max_steps": 100}\'')
+    p.add_argument("--env-kwargs", help="RoundupConfig overrides as JSON, e.g. '{\"max_steps\": 100}'")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
     commands["enjoy"] = cmd_enjoy
 

@@ -153,7 +153,10 @@ class RoundupConfig:
         if self.uav_speed * self.dt >= self.capture_distance:
             fail("uav_speed", f"times dt={self.dt} must be < capture_distance={self.capture_distance} (one step)")
         if 2 * (self.obstacle_radius + self.detection_range) >= self.arena_size:
-            fail("arena_size", f"must exceed 2 * (obstacle_radius + detection_range)={2 * (self.obstacle_radius + self.detection_range)}")
+            fail(
+                "arena_size",
+                f"must exceed 2 * (obstacle_radius + detection_range)={2 * (self.obstacle_radius + self.detection_range)}",
+            )
 
     @property
     def max_turn_per_step(self) -> float:

@@ -34,6 +34,7 @@ from sb3_roundup.env.observation import ObservationLayout, build_observations
 from sb3_roundup.env.rewards import compute_rewards
 from sb3_roundup.env.target import step_targets
 
+
 @dataclass
 class StepResult:
     """What one batched step returns; all arrays have the arenas as first axis."""
@@ -56,13 +57,13 @@ class RoundupCore:
             raise ValueError(f"n_arenas={n_arenas!r} is invalid: must be an integer >= 1")
         self.config = cfg = config
         self.n_arenas = B = int(n_arenas)
-        N, M, O = cfg.n_uavs, cfg.n_targets, cfg.n_obstacles
-        self.layout = ObservationLayout.build(N, M, O)
+        N, M, n_obs = cfg.n_uavs, cfg.n_targets, cfg.n_obstacles
+        self.layout = ObservationLayout.build(N, M, n_obs)
         self.uav_pos = np.zeros((B, N, 2))
         self.uav_heading = np.zeros((B, N))
         self.target_pos = np.zeros((B, M, 2))
         self.target_heading = np.zeros((B, M))
-        self.obstacle_pos = np.zeros((B, O, 2))
+        self.obstacle_pos = np.zeros((B, n_obs, 2))
         self.known = np.zeros((B, M), dtype=bool)
         self.caught = np.zeros((B, M), dtype=bool)
         self.escaping = np.zeros((B, M), dtype=bool)
@@ -72,7 +73,12 @@ class RoundupCore:
         self.rngs: list[np.random.Generator | None] = [None] * B
 
     # ------------------------------------------------------------------ reset
-    def reset_arenas(self, arenas: np.ndarray | list[int], seeds: list[int | None] | None = None, options: list[dict[str, Any] | None] | None = None) -> None:
+    def reset_arenas(
+        self,
+        arenas: np.ndarray | list[int],
+        seeds: list[int | None] | None = None,
+        options: list[dict[str, Any] | None] | None = None,
+    ) -> None:
         """Start a new episode in each listed arena.
 
         :param arenas: indices of the arenas to reset.
@@ -85,7 +91,7 @@ class RoundupCore:
         arenas = [int(a) for a in arenas]
         seeds = seeds if seeds is not None else [None] * len(arenas)
         options = options if options is not None else [None] * len(arenas)
-        for arena, seed, opts in zip(arenas, seeds, options):
+        for arena, seed, opts in zip(arenas, seeds, options, strict=True):
             if seed is not None or self.rngs[arena] is None:
                 self.rngs[arena] = np.random.default_rng(seed)
             self._reset_one(arena, self.rngs[arena], _check_options(opts or {}, self.config))
@@ -99,7 +105,9 @@ class RoundupCore:
             self.obstacle_pos[k] = opts["obstacle_positions"]
         else:
             lo, hi = 0.2 * L, 0.8 * L
-            self.obstacle_pos[k] = _sample_points(rng, cfg.n_obstacles, lo, hi, [], 2 * cfg.obstacle_radius + cfg.target_radius)
+            self.obstacle_pos[k] = _sample_points(
+                rng, cfg.n_obstacles, lo, hi, [], 2 * cfg.obstacle_radius + cfg.target_radius
+            )
         obstacles = [(p, cfg.obstacle_radius) for p in self.obstacle_pos[k]]
 
         if "target_positions" in opts:

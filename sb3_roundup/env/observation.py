@@ -146,7 +146,15 @@ def build_observations(
 
     o_off, o_dist = relative(obstacle_pos)
     o_surface = np.maximum(o_dist - obstacle_radius - uav_radius, 0.0) * diagonal
-    obstacles = np.concatenate([o_off, o_surface[..., None], np.full_like(o_surface, obstacle_radius * scale)[..., None]], axis=-1)
+    obstacles = np.concatenate(
+        [o_off, o_surface[..., None], np.full_like(o_surface, obstacle_radius * scale)[..., None]], axis=-1
+    )
 
-    parts = [own, walls, targets.reshape(n_arenas, n_uavs, -1), mates.reshape(n_arenas, n_uavs, -1), obstacles.reshape(n_arenas, n_uavs, -1)]
+    parts = [
+        own,
+        walls,
+        targets.reshape(n_arenas, n_uavs, -1),
+        mates.reshape(n_arenas, n_uavs, -1),
+        obstacles.reshape(n_arenas, n_uavs, -1),
+    ]
     return np.concatenate(parts, axis=-1).astype(np.float32)

@@ -58,7 +58,9 @@ class RoundupParallelEnv(ParallelEnv, EzPickle):
 
     metadata = {"name": "roundup_v0", "render_modes": ["human", "rgb_array"], "is_parallelizable": True, "render_fps": 10}
 
-    def __init__(self, scenario: str | RoundupConfig = "roundup-3v1", render_mode: str | None = None, **overrides: Any) -> None:
+    def __init__(
+        self, scenario: str | RoundupConfig = "roundup-3v1", render_mode: str | None = None, **overrides: Any
+    ) -> None:
         EzPickle.__init__(self, scenario, render_mode, **overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is invalid; allowed: None, {self.metadata['render_modes']}")
@@ -79,7 +81,9 @@ class RoundupParallelEnv(ParallelEnv, EzPickle):
     def action_space(self, agent: str) -> spaces.Box:
         return self._action_space
 
-    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
         self.core.reset_arenas([0], seeds=[seed], options=[options])
         self.agents = self.possible_agents[:]
         self._trail = [self.core.snapshot()]
@@ -91,8 +95,13 @@ class RoundupParallelEnv(ParallelEnv, EzPickle):
             raise RuntimeError("step() called on a finished episode; call reset() first")
         missing, unknown = set(self.agents) - set(actions), set(actions) - set(self.agents)
         if missing or unknown:
-            raise ValueError(f"actions must name exactly the live agents {self.agents}; missing {sorted(missing)}, unknown {sorted(unknown)}")
-        joint = check_actions(np.stack([np.asarray(actions[a], dtype=np.float64).reshape(-1) for a in self.agents]), self.config.n_uavs)
+            raise ValueError(
+                f"actions must name exactly the live agents {self.agents}; "
+                f"missing {sorted(missing)}, unknown {sorted(unknown)}"
+            )
+        joint = check_actions(
+            np.stack([np.asarray(actions[a], dtype=np.float64).reshape(-1) for a in self.agents]), self.config.n_uavs
+        )
         result = self.core.step(joint.reshape(1, -1))
         self._trail.append(self.core.snapshot())
         obs = self.core.observations()[0]
@@ -132,6 +141,8 @@ class RoundupParallelEnv(ParallelEnv, EzPickle):
             close_window()
 
 
-def parallel_env(scenario: str | RoundupConfig = "roundup-3v1", render_mode: str | None = None, **overrides: Any) -> RoundupParallelEnv:
+def parallel_env(
+    scenario: str | RoundupConfig = "roundup-3v1", render_mode: str | None = None, **overrides: Any
+) -> RoundupParallelEnv:
     """The PettingZoo ``ParallelEnv`` of a scenario; any ``RoundupConfig`` field can be overridden."""
     return RoundupParallelEnv(scenario, render_mode=render_mode, **overrides)

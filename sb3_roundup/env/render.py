@@ -36,25 +36,33 @@ def _draw(fig: Figure, config: RoundupConfig, obstacle_pos: np.ndarray, trail: T
     for i in range(uav.shape[1]):
         ax.plot(uav[:, i, 0], uav[:, i, 1], color=UAV_COLOR, linewidth=1.0, alpha=0.7)
         ax.plot(*uav[0, i], marker="s", color=UAV_COLOR, markersize=4, alpha=0.6)
-        ax.add_patch(Circle(uav[-1, i], config.detection_range / 1000.0, fill=False, linestyle=":", edgecolor=UAV_COLOR, alpha=0.4))
+        ax.add_patch(
+            Circle(uav[-1, i], config.detection_range / 1000.0, fill=False, linestyle=":", edgecolor=UAV_COLOR, alpha=0.4)
+        )
         heading = last["uav_heading"][i]
         ax.plot(*uav[-1, i], marker=(3, 0, np.degrees(heading) - 90), color=UAV_COLOR, markersize=9)
     for j in range(tgt.shape[1]):
         color = CAUGHT_COLOR if last["caught"][j] else TARGET_COLOR
         ax.plot(tgt[:, j, 0], tgt[:, j, 1], color=color, linewidth=1.0, alpha=0.7)
         ax.plot(*tgt[-1, j], marker="*" if last["caught"][j] else "o", color=color, markersize=11 if last["caught"][j] else 7)
-        ax.add_patch(Circle(tgt[-1, j], config.capture_distance / 1000.0, fill=False, linestyle="--", edgecolor=color, alpha=0.6))
+        ax.add_patch(
+            Circle(tgt[-1, j], config.capture_distance / 1000.0, fill=False, linestyle="--", edgecolor=color, alpha=0.6)
+        )
     pad = 0.03 * L
     ax.set_xlim(-pad, L + pad)
     ax.set_ylim(-pad, L + pad)
     ax.set_aspect("equal")
     ax.set_xlabel("x (km)")
     ax.set_ylabel("y (km)")
-    ax.set_title(title or f"step {len(trail) - 1}: {int(last['caught'].sum())}/{len(last['caught'])} targets caught", fontsize=10)
+    ax.set_title(
+        title or f"step {len(trail) - 1}: {int(last['caught'].sum())}/{len(last['caught'])} targets caught", fontsize=10
+    )
     fig.tight_layout()
 
 
-def frame(config: RoundupConfig, obstacle_pos: np.ndarray, trail: Trail, size_px: int = 480, title: str | None = None) -> np.ndarray:
+def frame(
+    config: RoundupConfig, obstacle_pos: np.ndarray, trail: Trail, size_px: int = 480, title: str | None = None
+) -> np.ndarray:
     """An RGB frame ``(size_px, size_px, 3)`` uint8 of the last snapshot with the trails so far."""
     fig = Figure(figsize=(size_px / 100, size_px / 100), dpi=100)
     canvas = FigureCanvasAgg(fig)
@@ -71,7 +79,9 @@ def _atomic_target(path: str | Path) -> tuple[Path, str]:
     return path, tmp
 
 
-def save_trajectory_plot(path: str | Path, config: RoundupConfig, obstacle_pos: np.ndarray, trail: Trail, title: str | None = None) -> Path:
+def save_trajectory_plot(
+    path: str | Path, config: RoundupConfig, obstacle_pos: np.ndarray, trail: Trail, title: str | None = None
+) -> Path:
     """Write the whole episode's trajectories as a PNG (atomically: a partial file never appears)."""
     path, tmp = _atomic_target(path)
     fig = Figure(figsize=(6, 6), dpi=120)
@@ -86,7 +96,9 @@ def save_trajectory_plot(path: str | Path, config: RoundupConfig, obstacle_pos: 
     return path
 
 
-def save_animation(path: str | Path, config: RoundupConfig, obstacle_pos: np.ndarray, trail: Trail, fps: int = 10, every: int = 1) -> Path:
+def save_animation(
+    path: str | Path, config: RoundupConfig, obstacle_pos: np.ndarray, trail: Trail, fps: int = 10, every: int = 1
+) -> Path:
     """Write the episode as an animated GIF, one frame per ``every`` steps (atomically)."""
     import imageio.v2 as imageio
 

@@ -36,7 +36,9 @@ class ScriptedController:
         multiples of one step's travel.
     """
 
-    def __init__(self, config: RoundupConfig, standoff: float = 1.5, close_in: float = 0.3, ready_tolerance: float = 3.0) -> None:
+    def __init__(
+        self, config: RoundupConfig, standoff: float = 1.5, close_in: float = 0.3, ready_tolerance: float = 3.0
+    ) -> None:
         self.config = config
         self.layout = ObservationLayout.build(config.n_uavs, config.n_targets, config.n_obstacles)
         self.standoff = standoff * config.perception_range

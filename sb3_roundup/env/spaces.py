@@ -28,7 +28,9 @@ def check_actions(actions: np.ndarray, n_slots: int) -> np.ndarray:
     """
     actions = np.asarray(actions, dtype=np.float64)
     if actions.shape not in ((n_slots,), (n_slots, 1)):
-        raise ValueError(f"actions have shape {actions.shape}; expected ({n_slots},) or ({n_slots}, 1), one heading rate per agent")
+        raise ValueError(
+            f"actions have shape {actions.shape}; expected ({n_slots},) or ({n_slots}, 1), one heading rate per agent"
+        )
     actions = actions.reshape(n_slots)
     if not np.isfinite(actions).all():
         bad = np.flatnonzero(~np.isfinite(actions)).tolist()

@@ -40,7 +40,9 @@ class SeededSB3VecEnvWrapper(SB3VecEnvWrapper):
         return observations
 
 
-def supersuit_vec_env(scenario: str | RoundupConfig, n_envs: int, render_mode: str | None = None, **overrides: Any) -> SeededSB3VecEnvWrapper:
+def supersuit_vec_env(
+    scenario: str | RoundupConfig, n_envs: int, render_mode: str | None = None, **overrides: Any
+) -> SeededSB3VecEnvWrapper:
     """``n_envs`` copies of the PettingZoo env, through ``pettingzoo_env_to_vec_env_v1`` and ``concat_vec_envs_v1``."""
     par_env = RoundupParallelEnv(scenario, render_mode=render_mode, **overrides)
     markov = ss.pettingzoo_env_to_vec_env_v1(par_env)

@@ -45,7 +45,13 @@ class RoundupVecEnv(VecEnv):
     :param overrides: any ``RoundupConfig`` field.
     """
 
-    def __init__(self, scenario: str | RoundupConfig = "roundup-3v1", n_arenas: int = 1, render_mode: str | None = None, **overrides: Any) -> None:
+    def __init__(
+        self,
+        scenario: str | RoundupConfig = "roundup-3v1",
+        n_arenas: int = 1,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r} is invalid; allowed: None, 'rgb_array'")
         self.config = make_config(scenario, **overrides)
@@ -129,7 +135,9 @@ class RoundupVecEnv(VecEnv):
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         setattr(self, attr_name, value)
 
-    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
+    ) -> list[Any]:
         result = getattr(self, method_name)(*method_args, **method_kwargs)
         return [result] * len(list(self._get_indices(indices)))
 
