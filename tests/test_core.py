@@ -113,7 +113,7 @@ def test_capture_terminates_with_success_reward_and_caught_target_stays():
     assert result.terminated[0] and not result.truncated[0]
     assert result.newly_caught[0, 0]
     assert (result.rewards > CFG.reward_success - 2).all()
-    info = core.arena_infos(result)[0]
+    info = core.slot_infos(result)[0]
     assert info["is_success"] and info["TimeLimit.truncated"] is False and info["team_episode"]["is_success"]
 
 
@@ -138,7 +138,7 @@ def test_two_targets_one_caught_stays_caught_episode_goes_on():
         result = core.step(np.ones((1, 6)))
         assert core.caught[0, 0] and not result.newly_caught[0, 0]
     assert np.allclose(core.target_pos[0, 0], frozen)
-    assert core.arena_infos(result)[0]["targets_caught"].tolist() == [True, False]
+    assert core.slot_infos(result)[5]["targets_caught"] == (True, False)
 
 
 def test_target_escapes_from_a_lone_uav():

@@ -29,7 +29,7 @@ import numpy as np
 
 from sb3_roundup.env.config import RoundupConfig
 from sb3_roundup.env.encirclement import is_encircled
-from sb3_roundup.env.geometry import push_out_of_obstacles, wrap_angle
+from sb3_roundup.env.geometry import norm, push_out_of_obstacles, reduce_small, wrap_angle
 from sb3_roundup.env.observation import ObservationLayout, build_observations
 from sb3_roundup.env.rewards import compute_rewards
 from sb3_roundup.env.target import step_targets
@@ -71,6 +71,8 @@ class RoundupCore:
         self.team_return = np.zeros(B)
         self.wander_noise = np.zeros((B, cfg.max_steps, M))
         self.rngs: list[np.random.Generator | None] = [None] * B
+        # Every possible per-target caught tuple, indexed by its bit code, for the infos to reuse.
+        self._flag_tuples = [tuple(bool(code >> j & 1) for j in range(M)) for code in range(2**M)] if M <= 10 else None
 
     # ------------------------------------------------------------------ reset
     def reset_arenas(
@@ -105,9 +107,7 @@ class RoundupCore:
             self.obstacle_pos[k] = opts["obstacle_positions"]
         else:
             lo, hi = 0.2 * L, 0.8 * L
-            self.obstacle_pos[k] = _sample_points(
-                rng, cfg.n_obstacles, lo, hi, [], 2 * cfg.obstacle_radius + cfg.target_radius
-            )
+            self.obstacle_pos[k] = _sample_points(rng, cfg.n_obstacles, lo, hi, [], obstacle_spacing(cfg))
         obstacles = [(p, cfg.obstacle_radius) for p in self.obstacle_pos[k]]
 
         if "target_positions" in opts:
@@ -147,9 +147,10 @@ class RoundupCore:
         velocity = cfg.uav_speed * cfg.dt * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
         position = np.clip(self.uav_pos + velocity, cfg.uav_radius, cfg.arena_size - cfg.uav_radius)
         position, hit_obstacle = push_out_of_obstacles(position, self.obstacle_pos, cfg.obstacle_radius + cfg.uav_radius)
-        gap = np.linalg.norm(position[:, :, None, :] - position[:, None, :, :], axis=-1)
-        np.einsum("bii->bi", gap)[...] = np.inf
-        collided = hit_obstacle | (gap < 2 * cfg.uav_radius).any(axis=-1)
+        pair = position[:, :, None, :] - position[:, None, :, :]
+        touching = pair[..., 0] ** 2 + pair[..., 1] ** 2 < (2 * cfg.uav_radius) ** 2
+        np.einsum("bii->bi", touching)[...] = False
+        collided = hit_obstacle | reduce_small(np.logical_or, touching)
         self.uav_pos, self.uav_heading = position, heading
 
         noise = self.wander_noise[np.arange(self.n_arenas), np.minimum(self.steps, cfg.max_steps - 1)]
@@ -168,31 +169,40 @@ class RoundupCore:
         truncated = ~terminated & (self.steps >= cfg.max_steps)
         return StepResult(rewards, terminated, truncated, newly_caught)
 
-    def arena_infos(self, result: StepResult) -> list[dict[str, Any]]:
-        """The info dict every agent of each arena gets after ``step`` (one dict per arena; copy per agent).
+    def slot_infos(self, result: StepResult) -> list[dict[str, Any]]:
+        """The info dict of every agent after ``step``: ``B * N`` dicts, slot ``k * N + i`` = agent i of arena k.
 
         ``is_success`` is true once every target of the arena is caught; ``targets_caught`` holds the
-        per-target flags; ``TimeLimit.truncated`` marks a time-limit end so SB3 bootstraps through it;
-        on the last step ``team_episode`` carries the paper's team figures: ``r``, the episode reward
-        summed over the UAVs, ``l``, the length, ``is_success`` and ``n_caught``.
+        per-target flags (a tuple, shared by the agents of an arena); ``episode_step`` counts steps
+        since reset. On an arena's last step, ``TimeLimit.truncated`` tells a time limit (SB3
+        bootstraps through it) from a success, and ``team_episode`` carries the paper's team figures:
+        ``r``, the episode reward summed over the UAVs, ``l``, the length, ``is_success``, ``n_caught``.
         """
-        caught, steps = self.caught.copy(), self.steps.tolist()
-        success = caught.all(axis=1).tolist()
-        ended = (result.terminated | result.truncated).tolist()
-        truncated = result.truncated.tolist()
-        infos = []
-        for k in range(self.n_arenas):
-            info: dict[str, Any] = {"is_success": success[k], "targets_caught": caught[k], "episode_step": steps[k]}
-            if ended[k]:
-                info["TimeLimit.truncated"] = truncated[k]
-                info["team_episode"] = {
-                    "r": float(self.team_return[k]),
-                    "l": steps[k],
-                    "is_success": success[k],
-                    "n_caught": int(caught[k].sum()),
-                }
-            infos.append(info)
+        n = self.config.n_uavs
+        success = np.repeat(self.caught.all(axis=1), n).tolist()
+        steps = np.repeat(self.steps, n).tolist()
+        caught = self._caught_tuples(n)
+        infos = [
+            {"is_success": s, "targets_caught": c, "episode_step": t} for s, c, t in zip(success, caught, steps, strict=True)
+        ]
+        for k in np.flatnonzero(result.terminated | result.truncated).tolist():
+            team = {
+                "r": float(self.team_return[k]),
+                "l": int(self.steps[k]),
+                "is_success": bool(result.terminated[k]),
+                "n_caught": int(self.caught[k].sum()),
+            }
+            for info in infos[k * n : (k + 1) * n]:
+                info["TimeLimit.truncated"] = bool(result.truncated[k])
+                info["team_episode"] = dict(team)
         return infos
+
+    def _caught_tuples(self, repeat: int) -> list[tuple[bool, ...]]:
+        """Each arena's per-target caught flags as a tuple, repeated for its ``repeat`` agents."""
+        if self._flag_tuples is None:
+            return [flags for flags in map(tuple, self.caught.tolist()) for _ in range(repeat)]
+        codes = np.repeat(self.caught @ (1 << np.arange(self.caught.shape[1])), repeat).tolist()
+        return [self._flag_tuples[code] for code in codes]
 
     def success_mask(self) -> np.ndarray:
         """``(B, M)``: whether each target is encircled right now (ignores whether it was caught before)."""
@@ -219,8 +229,8 @@ class RoundupCore:
         }
 
     def _update_detection(self, arenas: np.ndarray | slice = slice(None)) -> None:
-        dist = np.linalg.norm(self.uav_pos[arenas, :, None, :] - self.target_pos[arenas, None, :, :], axis=-1)
-        self.known[arenas] |= (dist <= self.config.detection_range).any(axis=1)
+        dist = norm(self.uav_pos[arenas, :, None, :] - self.target_pos[arenas, None, :, :])
+        self.known[arenas] |= reduce_small(np.logical_or, dist <= self.config.detection_range, axis=1)
 
     def observations(self, arenas: np.ndarray | slice = slice(None)) -> np.ndarray:
         """``(B, N, obs_size)`` float32 observations of every UAV (of the given arenas only, if listed)."""
@@ -262,6 +272,11 @@ def _sample_points(
     return np.array(points).reshape(count, 2)
 
 
+def obstacle_spacing(cfg: RoundupConfig) -> float:
+    """Least distance between obstacle centres: a body pushed off one obstacle never lands in another."""
+    return 2 * cfg.obstacle_radius + 4 * max(cfg.uav_radius, cfg.target_radius)
+
+
 def _check_options(options: dict[str, Any], cfg: RoundupConfig) -> dict[str, np.ndarray]:
     """Validate explicit placements. Unknown keys only warn: PettingZoo's API test passes its own."""
     shapes = {
@@ -286,4 +301,19 @@ def _check_options(options: dict[str, Any], cfg: RoundupConfig) -> dict[str, np.
         if key.endswith("positions") and ((value < 0).any() or (value > cfg.arena_size).any()):
             raise ValueError(f"reset option {key!r}={value.tolist()} lies outside the arena [0, {cfg.arena_size}]^2")
         checked[key] = value
+    if "obstacle_positions" in checked:
+        _check_obstacles(checked["obstacle_positions"], cfg)
     return checked
+
+
+def _check_obstacles(centres: np.ndarray, cfg: RoundupConfig) -> None:
+    wall_gap = cfg.obstacle_radius + 2 * max(cfg.uav_radius, cfg.target_radius)
+    if ((centres < wall_gap) | (centres > cfg.arena_size - wall_gap)).any():
+        raise ValueError(
+            f"reset option 'obstacle_positions'={centres.tolist()}: centres must be >= {wall_gap} m from every wall"
+        )
+    spacing = obstacle_spacing(cfg)
+    for a in range(len(centres)):
+        for b in range(a + 1, len(centres)):
+            if np.hypot(*(centres[a] - centres[b])) < spacing:
+                raise ValueError(f"reset option 'obstacle_positions': obstacles {a} and {b} are closer than {spacing} m")

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sb3_roundup.env.geometry import wall_distances, wrap_angle
+from sb3_roundup.env.geometry import norm, reduce_small, wall_distances, wrap_angle
 
 #: Bearings, seen from inside the arena, of the west, east, south and north walls.
 _WALL_BEARINGS = np.array([np.pi, 0.0, -np.pi / 2, np.pi / 2])
@@ -49,7 +49,7 @@ def blocked_arcs(
         walls (west, east, south, north), then the obstacles.
     """
     to_uav = uav_pos - target_pos[..., None, :]
-    uav_dist = np.linalg.norm(to_uav, axis=-1)
+    uav_dist = norm(to_uav)
     uav_centre = np.arctan2(to_uav[..., 1], to_uav[..., 0])
     uav_half = np.arcsin(np.minimum(1.0, interception_radius / np.maximum(uav_dist, 1e-12)))
     uav_active = uav_dist <= capture_distance
@@ -60,7 +60,7 @@ def blocked_arcs(
     wall_active = walls <= capture_distance
 
     to_obs = obstacle_pos - target_pos[..., None, :]
-    obs_dist = np.linalg.norm(to_obs, axis=-1)
+    obs_dist = norm(to_obs)
     obs_centre = np.arctan2(to_obs[..., 1], to_obs[..., 0])
     obs_half = np.arcsin(np.minimum(1.0, (obstacle_radius + interception_radius) / np.maximum(obs_dist, 1e-12)))
     obs_active = obs_dist - obstacle_radius <= capture_distance
@@ -96,20 +96,33 @@ def is_encircled(
 ) -> np.ndarray:
     """Whether each target ``(..., 2)`` is rounded up by the UAVs ``(..., N, 2)`` and its surroundings.
 
+    The arc cover is only computed where enough UAVs are within the capture distance, which in
+    a running simulation is rarely the case.
+
     :return: ``(...)`` boolean array.
     """
-    centres, half_widths, active = blocked_arcs(
-        target_pos,
-        uav_pos,
-        obstacle_pos,
-        arena_size=arena_size,
-        capture_distance=capture_distance,
-        interception_radius=interception_radius,
-        obstacle_radius=obstacle_radius,
-    )
-    n_uavs = uav_pos.shape[-2]
-    enough = active[..., :n_uavs].sum(axis=-1) >= min_encirclers
-    return enough & circle_covered(centres, half_widths, active)
+    batch = target_pos.shape[:-1]
+    targets = target_pos.reshape(-1, 2)
+    n = targets.shape[0]
+    uavs = np.broadcast_to(uav_pos, (*batch, *uav_pos.shape[-2:])).reshape(n, *uav_pos.shape[-2:])
+    obstacles = np.broadcast_to(obstacle_pos, (*batch, *obstacle_pos.shape[-2:])).reshape(n, *obstacle_pos.shape[-2:])
+    offset = uavs - targets[:, None, :]
+    near = reduce_small(np.add, (offset[..., 0] ** 2 + offset[..., 1] ** 2 <= capture_distance**2).astype(np.int64))
+    near = near >= min_encirclers
+    result = np.zeros(n, dtype=bool)
+    candidates = np.flatnonzero(near)
+    if candidates.size:
+        arcs = blocked_arcs(
+            targets[candidates],
+            uavs[candidates],
+            obstacles[candidates],
+            arena_size=arena_size,
+            capture_distance=capture_distance,
+            interception_radius=interception_radius,
+            obstacle_radius=obstacle_radius,
+        )
+        result[candidates] = circle_covered(*arcs)
+    return result.reshape(batch)
 
 
 def encirclement_context(target_pos: np.ndarray, arena_size: float, capture_distance: float) -> np.ndarray:

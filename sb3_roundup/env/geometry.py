@@ -5,9 +5,37 @@ from __future__ import annotations
 import numpy as np
 
 
+TWO_PI = 2 * np.pi
+
+
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Wrap angles to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+    """Wrap angles to [-pi, pi) (floor-based: numpy's float ``%`` is several times slower)."""
+    angle = np.asarray(angle)
+    return angle - TWO_PI * np.floor((angle + np.pi) / TWO_PI)
+
+
+def reduce_small(ufunc: np.ufunc, array: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``ufunc.reduce`` along a short axis, as a loop over its entries.
+
+    numpy reduces a tiny trailing axis (N agents, M targets) 10-20x slower than it combines
+    whole arrays, and these reductions sit in the simulator's hot path.
+    """
+    parts = np.moveaxis(np.asarray(array), axis, 0)
+    result = parts[0]
+    for part in parts[1:]:
+        result = ufunc(result, part)
+    return result
+
+
+def norm(vectors: np.ndarray) -> np.ndarray:
+    """Lengths ``(...)`` of 2-D vectors ``(..., 2)`` (faster than ``np.linalg.norm`` on small last axes)."""
+    return np.hypot(vectors[..., 0], vectors[..., 1])
+
+
+def nearest_wall_distance(position: np.ndarray, arena_size: float) -> np.ndarray:
+    """Distance ``(...)`` from points ``(..., 2)`` to the nearest wall."""
+    x, y = position[..., 0], position[..., 1]
+    return np.minimum(np.minimum(x, arena_size - x), np.minimum(y, arena_size - y))
 
 
 def wall_distances(position: np.ndarray, arena_size: float) -> np.ndarray:
@@ -26,7 +54,7 @@ def push_out_of_obstacles(position: np.ndarray, obstacle_pos: np.ndarray, cleara
     inside_any = np.zeros(position.shape[:-1], dtype=bool)
     for o in range(obstacle_pos.shape[1]):  # a handful of obstacles at most
         offset = position - obstacle_pos[:, None, o, :]
-        dist = np.linalg.norm(offset, axis=-1)
+        dist = norm(offset)
         inside = dist < clearance
         if inside.any():
             unit = np.where(dist[..., None] > 1e-9, offset / np.maximum(dist, 1e-9)[..., None], np.array([1.0, 0.0]))

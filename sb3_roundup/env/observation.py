@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sb3_roundup.env.geometry import wall_distances
+from sb3_roundup.env.geometry import norm, wall_distances
 
 OWN_FIELDS = ("x", "y", "cos_heading", "sin_heading")
 WALL_FIELDS = ("west", "east", "south", "north")
@@ -115,46 +115,36 @@ def build_observations(
 ) -> np.ndarray:
     """Observations ``(B, N, size)`` float32 for every UAV of every arena, in the layout above."""
     n_arenas, n_uavs = uav_pos.shape[:2]
+    layout = ObservationLayout.build(n_uavs, target_pos.shape[1], obstacle_pos.shape[1])
+    out = np.empty((n_arenas, n_uavs, layout.size), dtype=np.float32)
     scale, diagonal = 1.0 / arena_size, 1.0 / (arena_size * np.sqrt(2.0))
     cos_h, sin_h = np.cos(uav_heading), np.sin(uav_heading)
-    own = np.stack([2.0 * uav_pos[..., 0] * scale - 1.0, 2.0 * uav_pos[..., 1] * scale - 1.0, cos_h, sin_h], axis=-1)
-    walls = wall_distances(uav_pos, arena_size) * scale
 
-    def relative(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        offset = points[:, None, :, :] - uav_pos[:, :, None, :]  # (B, N, K, 2)
-        return offset * scale, np.linalg.norm(offset, axis=-1)
+    own = layout.own.take(out)[..., 0, :]
+    own[..., :2] = uav_pos * (2.0 * scale) - 1.0
+    own[..., 2], own[..., 3] = cos_h, sin_h
+    layout.walls.take(out)[..., 0, :] = wall_distances(uav_pos, arena_size) * scale
 
-    t_off, t_dist = relative(target_pos)
-    t_known = np.broadcast_to(known[:, None, :], t_dist.shape)
-    targets = np.concatenate(
-        [
-            t_off,
-            (t_dist * diagonal)[..., None],
-            np.broadcast_to(np.stack([np.cos(target_heading), np.sin(target_heading)], axis=-1)[:, None], t_off.shape),
-            np.ones_like(t_dist)[..., None],
-            np.broadcast_to(caught[:, None, :], t_dist.shape)[..., None],
-        ],
-        axis=-1,
-    )
-    targets = targets * t_known[..., None]
+    targets = layout.targets.take(out)  # (B, N, M, 7)
+    t_off = target_pos[:, None, :, :] - uav_pos[:, :, None, :]
+    visible = known[:, None, :]
+    targets[..., :2] = np.where(visible[..., None], t_off * scale, 0.0)
+    targets[..., 2] = np.where(visible, norm(t_off) * diagonal, 0.0)
+    targets[..., 3] = np.where(visible, np.cos(target_heading)[:, None, :], 0.0)
+    targets[..., 4] = np.where(visible, np.sin(target_heading)[:, None, :], 0.0)
+    targets[..., 5] = visible
+    targets[..., 6] = visible & caught[:, None, :]
 
     others = teammate_index(n_uavs)
-    mates_pos = uav_pos[:, others]  # (B, N, N-1, 2)
-    m_off = (mates_pos - uav_pos[:, :, None, :]) * scale
-    m_dist = np.linalg.norm(m_off, axis=-1) * (arena_size * diagonal)
-    mates = np.concatenate([m_off, m_dist[..., None], cos_h[:, others][..., None], sin_h[:, others][..., None]], axis=-1)
+    mates = layout.teammates.take(out)  # (B, N, N-1, 5)
+    m_off = uav_pos[:, others] - uav_pos[:, :, None, :]
+    mates[..., :2] = m_off * scale
+    mates[..., 2] = norm(m_off) * diagonal
+    mates[..., 3], mates[..., 4] = cos_h[:, others], sin_h[:, others]
 
-    o_off, o_dist = relative(obstacle_pos)
-    o_surface = np.maximum(o_dist - obstacle_radius - uav_radius, 0.0) * diagonal
-    obstacles = np.concatenate(
-        [o_off, o_surface[..., None], np.full_like(o_surface, obstacle_radius * scale)[..., None]], axis=-1
-    )
-
-    parts = [
-        own,
-        walls,
-        targets.reshape(n_arenas, n_uavs, -1),
-        mates.reshape(n_arenas, n_uavs, -1),
-        obstacles.reshape(n_arenas, n_uavs, -1),
-    ]
-    return np.concatenate(parts, axis=-1).astype(np.float32)
+    obstacles = layout.obstacles.take(out)  # (B, N, O, 4)
+    o_off = obstacle_pos[:, None, :, :] - uav_pos[:, :, None, :]
+    obstacles[..., :2] = o_off * scale
+    obstacles[..., 2] = np.maximum(norm(o_off) - obstacle_radius - uav_radius, 0.0) * diagonal
+    obstacles[..., 3] = obstacle_radius * scale
+    return out

@@ -105,13 +105,13 @@ class RoundupParallelEnv(ParallelEnv, EzPickle):
         result = self.core.step(joint.reshape(1, -1))
         self._trail.append(self.core.snapshot())
         obs = self.core.observations()[0]
-        info = self.core.arena_infos(result)[0]
+        slot_infos = self.core.slot_infos(result)
         agents = self.agents
         rewards = {a: float(result.rewards[0, i]) for i, a in enumerate(agents)}
         terminated = {a: bool(result.terminated[0]) for a in agents}
         truncated = {a: bool(result.truncated[0]) for a in agents}
         observations = {a: obs[i] for i, a in enumerate(agents)}
-        infos = {a: dict(info) for a in agents}
+        infos = dict(zip(agents, slot_infos, strict=True))
         if result.terminated[0] or result.truncated[0]:
             self.agents = []
         if self.render_mode == "human":

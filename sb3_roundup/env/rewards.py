@@ -24,14 +24,12 @@ import numpy as np
 
 from sb3_roundup.env.config import RoundupConfig
 from sb3_roundup.env.encirclement import encirclement_context
-from sb3_roundup.env.geometry import wall_distances
-
-TWO_PI = 2 * np.pi
+from sb3_roundup.env.geometry import TWO_PI, nearest_wall_distance, norm, reduce_small
 
 
 def focus_targets(uav_pos: np.ndarray, target_pos: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each UAV's nearest active target ``(B, N)`` and the distance to it ``(B, N)``."""
-    dist = np.linalg.norm(uav_pos[:, :, None, :] - target_pos[:, None, :, :], axis=-1)  # (B, N, M)
+    dist = norm(uav_pos[:, :, None, :] - target_pos[:, None, :, :])  # (B, N, M)
     dist = np.where(active[:, None, :], dist, np.inf)
     focus = dist.argmin(axis=-1)
     return focus, np.take_along_axis(dist, focus[..., None], axis=-1)[..., 0]
@@ -45,10 +43,12 @@ def angular_gaps(bearing: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np
     :return: ``(psi, phi)``; 2 pi when a UAV has no partner.
     """
     n = bearing.shape[1]
-    diff = (bearing[:, None, :] - bearing[:, :, None]) % TWO_PI  # (B, i, k)
+    diff = bearing[:, None, :] - bearing[:, :, None]  # (B, i, k), in (-2 pi, 2 pi)
+    ccw = np.where(diff < 0, diff + TWO_PI, diff)  # counter-clockwise gap from i to k, in [0, 2 pi)
+    cw = np.where(ccw > 0, TWO_PI - ccw, 0.0)
     partner = group & ~np.eye(n, dtype=bool)
-    psi = np.where(partner, diff, TWO_PI).min(axis=-1)
-    phi = np.where(partner, -diff % TWO_PI, TWO_PI).min(axis=-1)
+    psi = reduce_small(np.minimum, np.where(partner, ccw, TWO_PI))
+    phi = reduce_small(np.minimum, np.where(partner, cw, TWO_PI))
     return psi, phi
 
 
@@ -89,13 +89,13 @@ def compute_rewards(
     r_ang = np.where(any_active, r_ang, 0.0)
 
     if obstacle_pos.shape[1]:
-        surface = np.linalg.norm(uav_pos[:, :, None, :] - obstacle_pos[:, None, :, :], axis=-1)
+        surface = norm(uav_pos[:, :, None, :] - obstacle_pos[:, None, :, :])
         surface = surface - cfg.obstacle_radius - cfg.uav_radius
-        r_ob = -np.clip(1.0 - surface / cfg.obstacle_margin, 0.0, 1.0).sum(axis=-1)
+        r_ob = -reduce_small(np.add, np.clip(1.0 - surface / cfg.obstacle_margin, 0.0, 1.0))
     else:
         r_ob = np.zeros((n_arenas, n_uavs))
 
-    wall = wall_distances(uav_pos, cfg.arena_size).min(axis=-1)
+    wall = nearest_wall_distance(uav_pos, cfg.arena_size)
     r_bou = np.where(wall < cfg.boundary_margin, -0.5 * (cfg.boundary_margin - wall) / cfg.boundary_margin, 0.0)
 
     r_col = -collided.astype(np.float64)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from sb3_roundup.env.config import RoundupConfig
-from sb3_roundup.env.geometry import push_out_of_obstacles, wall_distances, wrap_angle
+from sb3_roundup.env.geometry import norm, push_out_of_obstacles, reduce_small, wall_distances, wrap_angle
 
 #: Inward unit normals of the west, east, south and north walls.
 _WALL_NORMALS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
@@ -29,7 +29,7 @@ def repulsion(position: np.ndarray, obstacle_pos: np.ndarray, cfg: RoundupConfig
     push = wall_push @ _WALL_NORMALS
     if obstacle_pos.shape[-2]:
         away = position[:, :, None, :] - obstacle_pos[:, None, :, :]
-        dist = np.maximum(np.linalg.norm(away, axis=-1), 1e-9)
+        dist = np.maximum(norm(away), 1e-9)
         depth = np.clip(1.0 - (dist - cfg.obstacle_radius - body_radius) / cfg.obstacle_margin, 0.0, 1.0)
         push = push + ((depth / dist)[..., None] * away).sum(axis=-2)
     return push
@@ -55,21 +55,19 @@ def step_targets(
     :return: ``(positions, headings, escaping)``; ``escaping`` marks targets that perceived a UAV.
     """
     away = target_pos[:, :, None, :] - uav_pos[:, None, :, :]  # (B, M, N, 2)
-    dist = np.maximum(np.linalg.norm(away, axis=-1), 1e-9)
+    dist = np.maximum(norm(away), 1e-9)
     perceived = dist <= cfg.perception_range
-    escaping = perceived.any(axis=-1) & ~caught
+    escaping = reduce_small(np.logical_or, perceived) & ~caught
     # Flee along the sum of unit vectors away from perceived UAVs, nearer ones weighing more.
     weight = np.where(perceived, cfg.perception_range / dist**2, 0.0)
-    flee = (weight[..., None] * away).sum(axis=-2)
-    flee_norm = np.linalg.norm(flee, axis=-1, keepdims=True)
+    flee = reduce_small(np.add, weight[..., None] * away, axis=-2)
+    flee_norm = norm(flee)[..., None]
     flee = np.where(flee_norm > 1e-9, flee / np.maximum(flee_norm, 1e-9), 0.0)
 
     wander_heading = target_heading + noise * cfg.target_wander_turn
     forward = np.stack([np.cos(wander_heading), np.sin(wander_heading)], axis=-1)
     desired = np.where(escaping[..., None], flee, forward) + 2.0 * repulsion(target_pos, obstacle_pos, cfg, cfg.target_radius)
-    desired_heading = np.where(
-        np.linalg.norm(desired, axis=-1) > 1e-9, np.arctan2(desired[..., 1], desired[..., 0]), wander_heading
-    )
+    desired_heading = np.where(norm(desired) > 1e-9, np.arctan2(desired[..., 1], desired[..., 0]), wander_heading)
     turn = np.clip(wrap_angle(desired_heading - target_heading), -cfg.target_max_turn, cfg.target_max_turn)
     heading = wrap_angle(target_heading + turn)
 

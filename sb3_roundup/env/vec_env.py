@@ -83,25 +83,17 @@ class RoundupVecEnv(VecEnv):
         result = self.core.step(self._actions.reshape(B, N))
         self._actions = None
         obs = self.core.observations()
-        arena_infos = self.core.arena_infos(result)
+        infos = self.core.slot_infos(result)
         done_arenas = np.flatnonzero(result.terminated | result.truncated)
         if done_arenas.size:
-            terminal = obs[done_arenas]
+            terminal = obs[done_arenas]  # a copy: obs is overwritten with the reset observations below
             for j, k in enumerate(done_arenas.tolist()):
-                arena_infos[k] = {**arena_infos[k], "_terminal": terminal[j]}
+                for i in range(N):
+                    infos[k * N + i]["terminal_observation"] = terminal[j, i]
             self.core.reset_arenas(done_arenas)
             obs[done_arenas] = self.core.observations(done_arenas)
-        infos = [self._agent_info(info, i) for info in arena_infos for i in range(N)]
         dones = np.repeat(result.terminated | result.truncated, N)
         return obs.reshape(self.num_envs, -1), result.rewards.reshape(-1).astype(np.float32), dones, infos
-
-    @staticmethod
-    def _agent_info(arena_info: dict[str, Any], agent: int) -> dict[str, Any]:
-        info = dict(arena_info)
-        terminal = info.pop("_terminal", None)
-        if terminal is not None:
-            info["terminal_observation"] = terminal[agent]
-        return info
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         """Seed arena k with ``seed + k`` at the next ``reset()`` (as SuperSuit seeds its copies).

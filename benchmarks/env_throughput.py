@@ -1,0 +1,139 @@
+"""Environment throughput: agent-steps per second under random actions, every view in one run.
+
+Measures the PettingZoo ``ParallelEnv`` (one arena), the SuperSuit ``VecEnv`` and the native
+``VecEnv`` at B = 1, 16, 256 and 4096 arenas, plus the bare batched core (step + observations,
+no SB3 info dicts) to show where the native view's time goes. Writes the table, with the
+ratios native / SuperSuit, into ``BENCHMARKS.md`` between the ``env-throughput`` markers.
+
+    python benchmarks/env_throughput.py            # full run, updates BENCHMARKS.md
+    python benchmarks/env_throughput.py --quick    # short smoke run, prints only
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sb3_roundup import make_vec_env, parallel_env
+from sb3_roundup.env.core import RoundupCore
+from sb3_roundup.env.config import make_config
+
+ROOT = Path(__file__).resolve().parents[1]
+BEGIN, END = "<!-- env-throughput:begin -->", "<!-- env-throughput:end -->"
+
+
+def timed(step, agents_per_step: int, budget_s: float, min_steps: int = 3) -> float:
+    """Agent-steps per second of ``step()`` called until ``budget_s`` has passed (at least ``min_steps``)."""
+    step()  # warm-up
+    n, start = 0, time.perf_counter()
+    while n < min_steps or time.perf_counter() - start < budget_s:
+        step()
+        n += 1
+    return n * agents_per_step / (time.perf_counter() - start)
+
+
+def bench_parallel(scenario: str, budget: float) -> float:
+    env = parallel_env(scenario)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+
+    def step():
+        if not env.agents:
+            env.reset()
+        env.step({a: rng.uniform(-1, 1, 1).astype(np.float32) for a in env.agents})
+
+    return timed(step, env.config.n_uavs, budget)
+
+
+def bench_vec(scenario: str, n_arenas: int, backend: str, budget: float) -> float:
+    env = make_vec_env(scenario, n_envs=n_arenas, seed=0, backend=backend)
+    env.reset()
+    rng = np.random.default_rng(0)
+
+    def step():
+        env.step(rng.uniform(-1, 1, (env.num_envs, 1)).astype(np.float32))
+
+    return timed(step, env.num_envs, budget)
+
+
+def bench_core(scenario: str, n_arenas: int, budget: float) -> float:
+    cfg = make_config(scenario)
+    core = RoundupCore(cfg, n_arenas)
+    core.reset_arenas(range(n_arenas), seeds=list(range(n_arenas)))
+    rng = np.random.default_rng(0)
+
+    def step():
+        result = core.step(rng.uniform(-1, 1, (n_arenas, cfg.n_uavs)))
+        core.observations()
+        done = np.flatnonzero(result.terminated | result.truncated)
+        if done.size:
+            core.reset_arenas(done)
+
+    return timed(step, n_arenas * cfg.n_uavs, budget)
+
+
+def write_section(text: str) -> None:
+    path = ROOT / "BENCHMARKS.md"
+    current = path.read_text() if path.exists() else "# Benchmarks\n"
+    block = f"{BEGIN}\n{text}\n{END}"
+    if BEGIN in current:
+        updated = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: block, current, flags=re.S)
+    else:
+        updated = current.rstrip() + "\n\n" + block + "\n"
+    fd, tmp = tempfile.mkstemp(dir=ROOT, prefix=".BENCHMARKS.", suffix=".md")
+    with os.fdopen(fd, "w") as f:
+        f.write(updated)
+    os.replace(tmp, path)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", default="roundup-3v1")
+    parser.add_argument("--budget", type=float, default=3.0, help="seconds per measurement (default 3)")
+    parser.add_argument("--quick", action="store_true", help="0.3 s per measurement, print only")
+    args = parser.parse_args()
+    budget = 0.3 if args.quick else args.budget
+    sizes = (1, 16, 256, 4096)
+
+    print(f"ParallelEnv ({args.scenario}) ...", file=sys.stderr)
+    parallel = bench_parallel(args.scenario, budget)
+    rows = []
+    for b in sizes:
+        print(f"B = {b} ...", file=sys.stderr)
+        ss = bench_vec(args.scenario, b, "supersuit", budget)
+        native = bench_vec(args.scenario, b, "native", budget)
+        core = bench_core(args.scenario, b, budget)
+        rows.append((b, ss, native, core))
+
+    lines = [
+        f"Environment throughput on {args.scenario}, random actions, agent-steps per second "
+        f"(one agent acting for one step = 1). ParallelEnv (one arena, dict API): **{parallel:,.0f}**.",
+        "",
+        "| arenas B | slots | SuperSuit VecEnv | native VecEnv | native / SuperSuit | bare core (no info dicts) |",
+        "|---:|---:|---:|---:|---:|---:|",
+    ]
+    n = make_config(args.scenario).n_uavs
+    for b, ss, native, core in rows:
+        lines.append(f"| {b} | {b * n} | {ss:,.0f} | {native:,.0f} | {native / ss:.1f}x | {core:,.0f} |")
+    lines += [
+        "",
+        f"Command: `python benchmarks/env_throughput.py --budget {budget:g}`; {os.cpu_count()} CPUs, "
+        f"Python {platform.python_version()}, numpy {np.__version__}, {time.strftime('%Y-%m-%d')}.",
+    ]
+    text = "\n".join(lines)
+    print(text)
+    if not args.quick:
+        write_section(text)
+        print(f"updated {ROOT / 'BENCHMARKS.md'}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
