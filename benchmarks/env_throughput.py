@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from sb3_roundup import make_vec_env, parallel_env
-from sb3_roundup.env.core import RoundupCore
 from sb3_roundup.env.config import make_config
+from sb3_roundup.env.core import RoundupCore
 
 ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- env-throughput:begin -->", "<!-- env-throughput:end -->"
