@@ -80,6 +80,28 @@ def bench_core(scenario: str, n_arenas: int, budget: float) -> float:
     return timed(step, n_arenas * cfg.n_uavs, budget)
 
 
+def breakdown(scenario: str, n_arenas: int, steps: int = 100) -> dict[str, float]:
+    """Milliseconds per native VecEnv step spent in each phase, at ``n_arenas`` arenas."""
+    env = make_vec_env(scenario, n_envs=n_arenas, seed=0)
+    env.reset()
+    core, rng = env.core, np.random.default_rng(0)
+    phases = {"simulator step": 0.0, "observations": 0.0, "info dicts": 0.0, "whole VecEnv step": 0.0}
+    for _ in range(steps):
+        actions = rng.uniform(-1, 1, (env.num_envs, 1)).astype(np.float32)
+        t0 = time.perf_counter()
+        result = core.step(actions.reshape(n_arenas, -1).astype(np.float64))
+        t1 = time.perf_counter()
+        core.observations()
+        t2 = time.perf_counter()
+        core.slot_infos(result)
+        t3 = time.perf_counter()
+        env.step(actions)
+        t4 = time.perf_counter()
+        for name, dt in zip(phases, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
+            phases[name] += dt * 1000 / steps
+    return phases
+
+
 def write_section(text: str) -> None:
     path = ROOT / "BENCHMARKS.md"
     current = path.read_text() if path.exists() else "# Benchmarks\n"
@@ -123,6 +145,17 @@ def main() -> None:
     n = make_config(args.scenario).n_uavs
     for b, ss, native, core in rows:
         lines.append(f"| {b} | {b * n} | {ss:,.0f} | {native:,.0f} | {native / ss:.1f}x | {core:,.0f} |")
+    phases = breakdown(args.scenario, sizes[-1])
+    whole = phases["whole VecEnv step"]
+    lines += [
+        "",
+        f"Where a native step's time goes at B = {sizes[-1]} (ms per step, phases timed separately):",
+        "",
+        "| phase | ms | share |",
+        "|---|---:|---:|",
+    ]
+    for name, ms in phases.items():
+        lines.append(f"| {name} | {ms:.2f} | {ms / whole:.0%} |")
     lines += [
         "",
         f"Command: `python benchmarks/env_throughput.py --budget {budget:g}`; {os.cpu_count()} CPUs, "

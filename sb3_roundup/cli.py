@@ -81,11 +81,11 @@ def cmd_enjoy(args: argparse.Namespace) -> None:
 
 def cmd_evaluate(args: argparse.Namespace) -> None:
     """Success rate and team reward of a controller over many seeded episodes."""
-    overrides = json.loads(args.env_kwargs) if args.env_kwargs else {}
+    if args.n_episodes < 1:
+        raise ValueError(f"--n-episodes={args.n_episodes} is invalid: must be >= 1")
     for scenario in args.env:
-        stats = run_episodes(
-            scenario, _controller(args.algo, scenario, args.seed), args.n_episodes, seed=args.seed, **overrides
-        )
+        config = make_config(scenario, **_env_kwargs(args))
+        stats = run_episodes(config, _controller(args.algo, config, args.seed), args.n_episodes, seed=args.seed)
         s = stats.summary()
         lo, hi = s["success_ci95"]
         print(

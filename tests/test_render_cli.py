@@ -73,6 +73,9 @@ def test_cli_enjoy_writes_files_and_refuses_to_overwrite(tmp_path, capsys):
 def test_cli_evaluate_and_bad_input(capsys):
     main(["evaluate", "random", "--env", "roundup-3v1", "-n", "4", "--env-kwargs", '{"max_steps": 10}'])
     assert "success 0.00" in capsys.readouterr().out
+    main(["evaluate", "scripted", "--env", "roundup-3v1", "roundup-6v2", "-n", "3", "--env-kwargs", '{"max_steps": 20}'])
+    out = capsys.readouterr().out
+    assert "scripted roundup-3v1" in out and "scripted roundup-6v2" in out
     with pytest.raises(SystemExit):
         main(["enjoy", "scripted", "--env-kwargs", '{"uav_speed": -1}'])
     assert "uav_speed" in capsys.readouterr().err

@@ -127,4 +127,10 @@ def is_encircled(
 
 def encirclement_context(target_pos: np.ndarray, arena_size: float, capture_distance: float) -> np.ndarray:
     """How many walls are within the capture distance of each target: 0 open, 1 edge, 2 corner."""
-    return (wall_distances(target_pos, arena_size) <= capture_distance).sum(axis=-1)
+    x, y = target_pos[..., 0], target_pos[..., 1]
+    return (
+        (x <= capture_distance).astype(np.int64)
+        + (arena_size - x <= capture_distance)
+        + (y <= capture_distance)
+        + (arena_size - y <= capture_distance)
+    )

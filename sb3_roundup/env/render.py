@@ -1,6 +1,7 @@
 """Pictures of an episode in the style of the paper's Fig. 8-10.
 
-UAVs are blue, targets red (dark red once caught), obstacles black; each body drags its trail;
+UAVs are blue, targets red (hollow until detected, a dark red star once caught), obstacles black;
+each body drags its trail;
 dashed rings show the UAVs' detection range and each target's capture distance; the arena edge is
 drawn in grey. A *trail* is the list of ``RoundupCore.snapshot()`` dicts of an episode.
 """
@@ -44,7 +45,9 @@ def _draw(fig: Figure, config: RoundupConfig, obstacle_pos: np.ndarray, trail: T
     for j in range(tgt.shape[1]):
         color = CAUGHT_COLOR if last["caught"][j] else TARGET_COLOR
         ax.plot(tgt[:, j, 0], tgt[:, j, 1], color=color, linewidth=1.0, alpha=0.7)
-        ax.plot(*tgt[-1, j], marker="*" if last["caught"][j] else "o", color=color, markersize=11 if last["caught"][j] else 7)
+        caught, known = last["caught"][j], last["known"][j]
+        face = color if known else "none"  # hollow until some UAV has detected it
+        ax.plot(*tgt[-1, j], marker="*" if caught else "o", color=color, markerfacecolor=face, markersize=11 if caught else 7)
         ax.add_patch(
             Circle(tgt[-1, j], config.capture_distance / 1000.0, fill=False, linestyle="--", edgecolor=color, alpha=0.6)
         )

@@ -31,8 +31,13 @@ def focus_targets(uav_pos: np.ndarray, target_pos: np.ndarray, active: np.ndarra
     """Each UAV's nearest active target ``(B, N)`` and the distance to it ``(B, N)``."""
     dist = norm(uav_pos[:, :, None, :] - target_pos[:, None, :, :])  # (B, N, M)
     dist = np.where(active[:, None, :], dist, np.inf)
-    focus = dist.argmin(axis=-1)
-    return focus, np.take_along_axis(dist, focus[..., None], axis=-1)[..., 0]
+    focus = np.zeros(dist.shape[:2], dtype=np.intp)
+    best = dist[..., 0]
+    for j in range(1, dist.shape[-1]):  # argmin over a short axis, as a loop (see reduce_small)
+        closer = dist[..., j] < best
+        focus = np.where(closer, j, focus)
+        best = np.where(closer, dist[..., j], best)
+    return focus, best
 
 
 def angular_gaps(bearing: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -78,7 +83,7 @@ def compute_rewards(
         np.where(dist <= cfg.detection_range, 0.0, -(dist - cfg.detection_range) / cfg.arena_size),
     )
 
-    focus_pos = np.take_along_axis(target_pos, focus[..., None], axis=1)  # (B, N, 2)
+    focus_pos = target_pos[np.arange(n_arenas)[:, None], focus]  # (B, N, 2)
     to_uav = uav_pos - focus_pos
     bearing = np.arctan2(to_uav[..., 1], to_uav[..., 0])
     psi, phi = angular_gaps(bearing, focus[:, :, None] == focus[:, None, :])
