@@ -194,3 +194,15 @@ def test_layout_splits_without_magic_numbers():
     assert parts["targets"].shape == (2, 7) and parts["teammates"].shape == (3, 5) and parts["obstacles"].shape == (1, 4)
     assert lay.size == 4 + 4 + 2 * 7 + 3 * 5 + 4
     assert np.array_equal(np.concatenate([p.reshape(-1) for p in parts.values()]), obs)
+
+
+@pytest.mark.parametrize("n_targets", [2, 11])  # the caught-flag tuples come from a table up to 10 targets
+def test_caught_flags_in_infos(n_targets):
+    cfg = make_config("roundup-3v1", n_targets=n_targets, n_uavs=3, arena_size=6000.0, max_steps=3)
+    core = RoundupCore(cfg, 2)
+    core.reset_arenas([0, 1], seeds=[0, 1])
+    core.caught[1, 1] = True
+    infos = core.slot_infos(core.step(np.zeros((2, 3))))
+    assert len(infos) == 6
+    assert infos[0]["targets_caught"] == (False,) * n_targets
+    assert infos[4]["targets_caught"] == tuple(j == 1 for j in range(n_targets))

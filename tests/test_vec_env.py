@@ -56,6 +56,9 @@ def test_seeding_through_sb3(backend):
     first = TD3("MlpPolicy", make_vec_env("roundup-3v1", n_envs=2, backend=backend), seed=0, learning_starts=10)
     second = TD3("MlpPolicy", make_vec_env("roundup-3v1", n_envs=2, backend=backend), seed=0, learning_starts=10)
     np.testing.assert_array_equal(first.env.reset(), second.env.reset())
+    first.set_random_seed(1)
+    second.set_random_seed(1)
+    np.testing.assert_array_equal(first.env.reset(), second.env.reset())
     env = make_vec_env("roundup-3v1", n_envs=2, backend=backend)
     seeds = env.seed(3)
     assert list(seeds) == [3, 3, 3, 4, 4, 4]
