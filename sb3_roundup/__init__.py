@@ -1,7 +1,8 @@
 """sb3-roundup: UAV swarm roundup with GCMSA and MADDPG as Stable-Baselines3 algorithms."""
 
+from sb3_roundup.algorithms import GCMSA, MADDPG
 from sb3_roundup.env import RoundupConfig, make_config, make_vec_env, parallel_env
 
 __version__ = "0.1.0"
 
-__all__ = ["RoundupConfig", "make_config", "make_vec_env", "parallel_env", "__version__"]
+__all__ = ["GCMSA", "MADDPG", "RoundupConfig", "make_config", "make_vec_env", "parallel_env", "__version__"]

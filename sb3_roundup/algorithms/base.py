@@ -1,0 +1,289 @@
+"""The machinery GCMSA and MADDPG share: an SB3 off-policy algorithm with a centralised critic.
+
+It reads the arena structure (agents per arena, observation layout) from the VecEnv, stores and
+samples whole arenas with :class:`JointReplayBuffer`, and trains a parameter-shared deterministic
+actor against a per-agent centralised critic:
+
+* critic: TD loss (Eq. 4 / 27) against ``r_i + gamma (1 - d) min_j Q'_j(o', mu'(o'))``, with
+  optional target-policy smoothing and twin Q heads;
+* actor: the MADDPG policy gradient (Eq. 5 / 31): for each agent i, Q_i with a_i replaced by
+  mu(o_i) and the other agents' actions as stored;
+* Polyak-averaged target networks, gradient clipping, delayed actor updates.
+
+Subclasses add loss terms through :meth:`_extra_critic_loss` and :meth:`_extra_actor_loss`.
+"""
+
+from __future__ import annotations
+
+import io
+import pathlib
+from collections import defaultdict
+from typing import Any, TypeVar
+
+import numpy as np
+import torch as th
+import torch.nn.functional as F
+from gymnasium import spaces
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.save_util import load_from_zip_file
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor, is_vecenv_wrapped
+
+from sb3_roundup.algorithms.joint_buffer import JointReplayBuffer, JointReplayBufferSamples
+from sb3_roundup.env.observation import ObservationLayout
+from sb3_roundup.policies.base import ActorOutput, CentralisedPolicy, CriticOutput
+
+SelfCentralised = TypeVar("SelfCentralised", bound="CentralisedOffPolicyAlgorithm")
+
+
+def arena_structure(env: VecEnv) -> tuple[int, ObservationLayout]:
+    """Agents per arena and the observation layout of a roundup VecEnv (through any wrappers).
+
+    :raises ValueError: if the env does not say how its slots form arenas, or they cannot.
+    """
+    current: Any = env
+    while True:
+        attrs = vars(current)
+        if "n_agents" in attrs and "layout" in attrs:
+            n_agents, layout = attrs["n_agents"], attrs["layout"]
+            break
+        if not isinstance(current, VecEnvWrapper):
+            raise ValueError(
+                f"{type(env).__name__} does not tell how its slots group into arenas (no n_agents / layout): "
+                "build it with sb3_roundup.make_vec_env(scenario, n_envs)"
+            )
+        current = current.venv
+    if n_agents < 2:
+        raise ValueError(f"a centralised critic needs at least 2 agents per arena; this env has n_agents={n_agents}")
+    if env.num_envs % n_agents:
+        raise ValueError(
+            f"the VecEnv has {env.num_envs} slots, not a multiple of n_agents={n_agents}: they cannot form arenas"
+        )
+    return n_agents, layout
+
+
+class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
+    """Base of GCMSA and MADDPG; see the subclasses for the parameters' meaning.
+
+    Step counts (``total_timesteps``, ``learning_starts``, ``buffer_size``) are in agent-steps, as
+    SB3 counts a VecEnv step of ``n_envs * n_agents`` slots; ``batch_size`` counts joint
+    transitions (whole arenas).
+    """
+
+    policy: CentralisedPolicy
+
+    def __init__(
+        self,
+        policy: str | type[CentralisedPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 1e-3,
+        buffer_size: int = 1_000_000,
+        learning_starts: int = 1000,
+        batch_size: int = 256,
+        tau: float = 0.01,
+        gamma: float = 0.95,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        exploration_noise: float = 0.1,
+        policy_delay: int = 2,
+        target_policy_noise: float = 0.2,
+        target_noise_clip: float = 0.5,
+        max_grad_norm: float | None = 10.0,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
+        if isinstance(env, VecEnv) and not is_vecenv_wrapped(env, VecMonitor):
+            env = VecMonitor(env)  # otherwise rollout/ep_rew_mean and success_rate never appear
+        if policy_delay < 1:
+            raise ValueError(f"policy_delay={policy_delay} is invalid: must be >= 1")
+        if target_policy_noise < 0 or target_noise_clip < 0:
+            raise ValueError(f"target_policy_noise={target_policy_noise}, target_noise_clip={target_noise_clip}: must be >= 0")
+        self._env_structure = arena_structure(env) if isinstance(env, VecEnv) else None
+        if self._env_structure is None and env is not None:
+            raise ValueError(f"{type(self).__name__} needs a VecEnv from sb3_roundup.make_vec_env, got {type(env).__name__}")
+        super().__init__(
+            policy,
+            env,
+            learning_rate,
+            buffer_size,
+            learning_starts,
+            batch_size,
+            tau,
+            gamma,
+            train_freq,
+            gradient_steps,
+            action_noise=action_noise,
+            replay_buffer_class=JointReplayBuffer,
+            replay_buffer_kwargs={},
+            policy_kwargs=policy_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+            sde_support=False,
+            supported_action_spaces=(spaces.Box,),
+            support_multi_env=True,
+        )
+        self.exploration_noise = exploration_noise
+        self.policy_delay = policy_delay
+        self.target_policy_noise = target_policy_noise
+        self.target_noise_clip = target_noise_clip
+        self.max_grad_norm = max_grad_norm
+        if self._env_structure is not None:
+            self.n_agents, self.obs_layout = self._env_structure
+        if self.action_noise is None and exploration_noise > 0:
+            self.action_noise = NormalActionNoise(
+                np.zeros(self.action_space.shape), exploration_noise * np.ones(self.action_space.shape)
+            )
+        if _init_setup_model:
+            self._setup_model()
+
+    # ----------------------------------------------------------------- setup
+    def _setup_model(self) -> None:
+        self._check_structure(self._env_structure)
+        self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": self.n_agents}
+        self.policy_kwargs = {**self.policy_kwargs, "n_agents": self.n_agents, "obs_layout": self.obs_layout}
+        super()._setup_model()
+        self._create_aliases()
+
+    def _create_aliases(self) -> None:
+        self.actor = self.policy.actor
+        self.actor_target = self.policy.actor_target
+        self.critic = self.policy.critic
+        self.critic_target = self.policy.critic_target
+
+    def _check_structure(self, structure: tuple[int, ObservationLayout] | None) -> None:
+        if structure is not None and structure != (self.n_agents, self.obs_layout):
+            n_agents, layout = structure
+            raise ValueError(
+                f"this model was trained with {self.n_agents} agents per arena and observation layout {_describe(self.obs_layout)}; "
+                f"the env has {n_agents} agents and layout {_describe(layout)}"
+            )
+
+    def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
+        if isinstance(env, VecEnv) and not is_vecenv_wrapped(env, VecMonitor):
+            env = VecMonitor(env)
+        self._check_structure(arena_structure(env))
+        super().set_env(env, force_reset)
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfCentralised],
+        path: str | pathlib.Path | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> SelfCentralised:
+        """SB3's ``load``; with an env, first checks that it has the agents and observation layout the
+        checkpoint was trained on, and says which differ."""
+        if env is not None:
+            if isinstance(path, io.BufferedIOBase):
+                raise ValueError("load a checkpoint from a path when passing env (the layout check reads it twice)")
+            data, _, _ = load_from_zip_file(path, device="cpu", custom_objects=custom_objects)
+            if isinstance(env, VecEnv) and data is not None and "obs_layout" in data:
+                n_agents, layout = arena_structure(env)
+                if (n_agents, layout) != (data["n_agents"], data["obs_layout"]):
+                    raise ValueError(
+                        f"checkpoint {path} was trained with {data['n_agents']} agents per arena and observation layout "
+                        f"{_describe(data['obs_layout'])}; the env has {n_agents} agents and layout {_describe(layout)}"
+                    )
+        model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
+        return model  # type: ignore[return-value]
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "actor", "critic", "actor_target", "critic_target", "_env_structure"]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        return ["policy", "actor.optimizer", "critic.optimizer"], []
+
+    # ----------------------------------------------------------------- train
+    def train(self, gradient_steps: int, batch_size: int = 256) -> None:
+        self.policy.set_training_mode(True)
+        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        logs: dict[str, list[float]] = defaultdict(list)
+        for _ in range(gradient_steps):
+            self._n_updates += 1
+            data: JointReplayBufferSamples = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr,assignment]
+
+            critic_loss, critic_output = self._critic_loss(data, logs)
+            self._optimise(self.critic, critic_loss)
+            logs["critic_loss"].append(critic_loss.item())
+
+            if self._n_updates % self.policy_delay == 0:
+                actor_loss = self._actor_loss(data, critic_output, logs)
+                self._optimise(self.actor, actor_loss)
+                logs["actor_loss"].append(actor_loss.item())
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        for key, values in logs.items():
+            self.logger.record(f"train/{key}", float(np.mean(values)))
+
+    def _optimise(self, net: th.nn.Module, loss: th.Tensor) -> None:
+        net.optimizer.zero_grad()
+        loss.backward()
+        if self.max_grad_norm is not None:
+            th.nn.utils.clip_grad_norm_(net.parameters(), self.max_grad_norm)
+        net.optimizer.step()
+
+    def _td_target(self, data: JointReplayBufferSamples) -> th.Tensor:
+        """``r + gamma (1 - done) min_j Q'_j(o', mu'(o') + clipped noise)``, ``(B, N, 1)`` (Eq. 4 / 27)."""
+        with th.no_grad():
+            next_actions = self.actor_target(data.next_observations, extras=False).actions
+            if self.target_policy_noise > 0:
+                noise = th.randn_like(next_actions) * self.target_policy_noise
+                next_actions = (next_actions + noise.clamp(-self.target_noise_clip, self.target_noise_clip)).clamp(-1, 1)
+            next_q = (
+                th.stack(self.critic_target(data.next_observations, next_actions, extras=False).q_values).min(dim=0).values
+            )
+            return data.rewards + (1 - data.dones) * self.gamma * next_q
+
+    def _critic_loss(self, data: JointReplayBufferSamples, logs: dict[str, list[float]]) -> tuple[th.Tensor, CriticOutput]:
+        """The critic's loss on a batch, and its output (which the actor loss may reuse, detached)."""
+        target = self._td_target(data)
+        output = self.critic(data.observations, data.actions)
+        td_loss = sum(F.mse_loss(q, target) for q in output.q_values)
+        assert isinstance(td_loss, th.Tensor)
+        logs["td_loss"].append(td_loss.item())
+        logs["q_values"].append(output.q_values[0].mean().item())
+        if output.attention_entropy is not None:
+            logs["critic_attention_entropy"].append(output.attention_entropy.item())
+        return td_loss + self._extra_critic_loss(data, output, logs), output
+
+    def _actor_loss(
+        self, data: JointReplayBufferSamples, critic_output: CriticOutput, logs: dict[str, list[float]]
+    ) -> th.Tensor:
+        own = self.actor(data.observations)
+        q_own = self.critic.q_with_own_action(data.observations, data.actions, own.actions)
+        pg_loss = -q_own.mean()
+        logs["pg_loss"].append(pg_loss.item())
+        if own.attention_entropy is not None:
+            logs["attention_entropy"].append(own.attention_entropy.item())
+        return pg_loss + self._extra_actor_loss(data, own, critic_output, logs)
+
+    def _extra_critic_loss(
+        self, data: JointReplayBufferSamples, output: CriticOutput, logs: dict[str, list[float]]
+    ) -> th.Tensor:
+        return th.zeros((), device=self.device)
+
+    def _extra_actor_loss(
+        self, data: JointReplayBufferSamples, own: ActorOutput, critic_output: CriticOutput, logs: dict[str, list[float]]
+    ) -> th.Tensor:
+        return th.zeros((), device=self.device)
+
+
+def _describe(layout: ObservationLayout) -> str:
+    return ", ".join(f"{block.name} {block.count}x{block.width}" for block in layout.blocks) + f" ({layout.size} values)"
