@@ -107,3 +107,13 @@ def record_episode(
         if result.terminated[0] or result.truncated[0]:
             break
     return RecordedEpisode(cfg, core.obstacle_pos[0].copy(), trail, bool(result.terminated[0]), team_reward, len(trail) - 1)
+
+
+def model_policy(model: Any, deterministic: bool = True) -> JointPolicy:
+    """A trained SB3 model as a joint policy: each UAV acts on its own observation (decentralised)."""
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        actions, _ = model.predict(obs.reshape(-1, obs.shape[-1]), deterministic=deterministic)
+        return np.asarray(actions).reshape(obs.shape[:2])
+
+    return act

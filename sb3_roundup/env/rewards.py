@@ -3,10 +3,12 @@
 Every term is normalised to about [-1, 0] so no term dwarfs another, then weighted by the
 coefficients of ``RoundupConfig`` (alpha, beta, gamma, delta of Eq. 19):
 
-* r_d (Eq. 14), distance band to the UAV's focus target (its nearest target not yet caught):
-  ``-(D_t - d) / D_t`` inside the target's perception range D_t, 0 between D_t and the
-  detection range D_a, ``-(d - D_a) / L`` beyond it (L: arena side). The paper's -1/d and -d
-  are unbounded and in raw units; these keep the same shape and sign.
+* r_d (Eq. 14), distance to the UAV's focus target (its nearest target not yet caught): 0 within
+  the capture distance c, ``-0.5 (d - c) / (D_a - c)`` out to the detection range D_a, and
+  ``-0.5 - 0.5 (d - D_a) / L`` beyond it (L: arena side). The paper's band (-1/d inside the
+  target's perception range D_t, 0 up to D_a, -d beyond) penalises the very distance its own
+  success test requires (every encircler within D_t), and is unbounded and in raw units; ours
+  keeps its outer part and pulls steadily to the capture ring.
 * r_ang (Eq. 15), ``-((psi - psi*)^2 + (phi - phi*)^2) / (2 pi)^2``: psi and phi are the angular
   gaps, seen from the focus target, to the nearest UAV on either side among those sharing that
   focus; psi* = 2 pi / n in the open, pi / n at an edge, pi / (2 n) in a corner, with
@@ -77,10 +79,15 @@ def compute_rewards(
     focus, dist = focus_targets(uav_pos, target_pos, active)
     dist = np.where(any_active, dist, cfg.detection_range)
 
+    band = max(cfg.detection_range - cfg.capture_distance, 1e-9)
     r_d = np.where(
-        dist <= cfg.perception_range,
-        -(cfg.perception_range - dist) / cfg.perception_range,
-        np.where(dist <= cfg.detection_range, 0.0, -(dist - cfg.detection_range) / cfg.arena_size),
+        dist <= cfg.capture_distance,
+        0.0,
+        np.where(
+            dist <= cfg.detection_range,
+            -0.5 * (dist - cfg.capture_distance) / band,
+            -0.5 - 0.5 * (dist - cfg.detection_range) / cfg.arena_size,
+        ),
     )
 
     focus_pos = target_pos[np.arange(n_arenas)[:, None], focus]  # (B, N, 2)

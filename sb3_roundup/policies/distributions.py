@@ -8,7 +8,7 @@ import torch as th
 from torch import nn
 
 #: log-std bounds keep the KL terms finite early in training.
-LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
+LOG_STD_MIN, LOG_STD_MAX = -2.0, 1.0
 
 
 class Gaussian(NamedTuple):

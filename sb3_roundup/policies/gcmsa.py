@@ -110,11 +110,12 @@ class GCMSACritic(nn.Module):
     ) -> None:
         super().__init__()
         self.layout = layout
-        self.agent_encoder = nn.Sequential(nn.Linear(layout.size + action_dim, embed_dim), nn.ReLU())
+        # Two layers: with one, every unit is monotone in the action and Q_i can hardly peak inside [-1, 1].
+        self.agent_encoder = nn.Sequential(mlp(layout.size + action_dim, hidden[-1:], embed_dim), nn.ReLU())
         self.target_encoder = nn.Sequential(nn.Linear(layout.targets.width, embed_dim), nn.ReLU())
         self.agent_attention = SoftAttention(embed_dim, embed_dim, embed_dim, n_heads)
         self.target_attention = SoftAttention(embed_dim, embed_dim, embed_dim, n_heads)
-        self.q_heads = nn.ModuleList(mlp(3 * embed_dim, hidden, 1) for _ in range(n_critics))
+        self.q_heads = nn.ModuleList(mlp(3 * embed_dim + action_dim, hidden, 1) for _ in range(n_critics))
         self.cognition = GaussianHead(3 * embed_dim, latent_dim, hidden[-1] if hidden else embed_dim)
         target_size = layout.targets.count * layout.targets.width
         self.decoder = mlp(latent_dim, hidden[-1:], target_size) if decoder else None
@@ -125,7 +126,7 @@ class GCMSACritic(nn.Module):
         """Q values, and with ``extras`` the global cognition and attention entropy (targets skip them)."""
         agents = self.agent_encoder(th.cat([obs, actions], dim=-1))  # (B, N, d)
         features, entropy = self._features(obs, agents, agents, extras)
-        q_values = [q(features) for q in self.q_heads]
+        q_values = [q(th.cat([features, actions], dim=-1)) for q in self.q_heads]
         return CriticOutput(q_values, self.cognition(features), entropy) if extras else CriticOutput(q_values)
 
     def q_with_own_action(self, obs: th.Tensor, buffer_actions: th.Tensor, own_actions: th.Tensor) -> th.Tensor:
@@ -137,7 +138,7 @@ class GCMSACritic(nn.Module):
         """
         stored = self.agent_encoder(th.cat([obs, buffer_actions], dim=-1))
         own = self.agent_encoder(th.cat([obs, own_actions], dim=-1))
-        return self.q_heads[0](self._features(obs, own, stored, entropy=False)[0])
+        return self.q_heads[0](th.cat([self._features(obs, own, stored, entropy=False)[0], own_actions], dim=-1))
 
     def _features(
         self, obs: th.Tensor, queries: th.Tensor, peers: th.Tensor, entropy: bool
