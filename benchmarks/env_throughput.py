@@ -27,7 +27,6 @@ from sb3_roundup.env.config import make_config
 from sb3_roundup.env.core import RoundupCore
 
 ROOT = Path(__file__).resolve().parents[1]
-BEGIN, END = "<!-- env-throughput:begin -->", "<!-- env-throughput:end -->"
 
 
 def timed(step, agents_per_step: int, budget_s: float, min_steps: int = 3) -> float:
@@ -102,12 +101,14 @@ def breakdown(scenario: str, n_arenas: int, steps: int = 100) -> dict[str, float
     return phases
 
 
-def write_section(text: str) -> None:
+def write_section(text: str, name: str = "env-throughput") -> None:
+    """Replace the text between ``<!-- name:begin -->`` and ``<!-- name:end -->`` in BENCHMARKS.md (atomically)."""
     path = ROOT / "BENCHMARKS.md"
     current = path.read_text() if path.exists() else "# Benchmarks\n"
-    block = f"{BEGIN}\n{text}\n{END}"
-    if BEGIN in current:
-        updated = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: block, current, flags=re.S)
+    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+    block = f"{begin}\n{text}\n{end}"
+    if begin in current:
+        updated = re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda _: block, current, flags=re.S)
     else:
         updated = current.rstrip() + "\n\n" + block + "\n"
     fd, tmp = tempfile.mkstemp(dir=ROOT, prefix=".BENCHMARKS.", suffix=".md")

@@ -140,16 +140,15 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         self.max_grad_norm = max_grad_norm
         if self._env_structure is not None:
             self.n_agents, self.obs_layout = self._env_structure
-        if self.action_noise is None and exploration_noise > 0:
-            self.action_noise = NormalActionNoise(
-                np.zeros(self.action_space.shape), exploration_noise * np.ones(self.action_space.shape)
-            )
         if _init_setup_model:
             self._setup_model()
 
     # ----------------------------------------------------------------- setup
     def _setup_model(self) -> None:
         self._check_structure(self._env_structure)
+        if self.action_noise is None and self.exploration_noise > 0:
+            shape = self.action_space.shape
+            self.action_noise = NormalActionNoise(np.zeros(shape), self.exploration_noise * np.ones(shape))
         self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": self.n_agents}
         self.policy_kwargs = {**self.policy_kwargs, "n_agents": self.n_agents, "obs_layout": self.obs_layout}
         super()._setup_model()
@@ -165,7 +164,8 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         if structure is not None and structure != (self.n_agents, self.obs_layout):
             n_agents, layout = structure
             raise ValueError(
-                f"this model was trained with {self.n_agents} agents per arena and observation layout {_describe(self.obs_layout)}; "
+                f"this model was trained with {self.n_agents} agents per arena and observation layout "
+                f"{_describe(self.obs_layout)}; "
                 f"the env has {n_agents} agents and layout {_describe(layout)}"
             )
 

@@ -202,3 +202,19 @@ def make_config(scenario: str | RoundupConfig = "roundup-3v1", **overrides: Any)
         raise ValueError(f"unknown scenario {scenario!r}; allowed: {sorted(SCENARIOS)}")
     _check_keys(overrides)
     return RoundupConfig(**{**SCENARIOS[scenario], **overrides})
+
+
+#: Overrides that make roundup-3v1 easy, for quick learning checks: an almost static target in a
+#: small open arena, a wide capture ring, 50-step episodes and a stronger pull towards the target.
+#: Random play still scores 0 there.
+EASY_SETTING: dict[str, Any] = dict(
+    reward_distance=0.5,
+    arena_size=1500.0,
+    n_obstacles=0,
+    target_speed=0.5,
+    target_wander_speed=0.0,
+    capture_distance=400.0,
+    perception_range=300.0,
+    detection_range=590.0,
+    max_steps=50,
+)

@@ -34,6 +34,13 @@ class SeededSB3VecEnvWrapper(SB3VecEnvWrapper):
         n_arenas = self.num_envs // self.n_agents
         return [None if seed is None else seed + k for k in range(n_arenas) for _ in range(self.n_agents)]
 
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        """This wrapper's own attributes (``render_mode``, ``n_agents``, ``layout``, ``config``) per slot;
+        SuperSuit's version asks a ``ConcatVecEnv`` that has no ``get_attr``."""
+        if attr_name not in vars(self):
+            raise AttributeError(f"{type(self).__name__} has no attribute {attr_name!r}")
+        return [vars(self)[attr_name]] * len(list(self._get_indices(indices)))
+
     def reset(self) -> VecEnvObs:
         observations, self.reset_infos = self.venv.reset(seed=self._pending_seed)
         self._pending_seed = None

@@ -1,0 +1,73 @@
+"""The joint replay buffer samples whole arenas: every agent of one (time, arena) together."""
+
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+from sb3_roundup.algorithms.joint_buffer import JointReplayBuffer
+
+N_ARENAS, N_AGENTS, OBS = 4, 3, 5
+
+
+def encoded(t, n_slots):
+    """Observation of slot s at time t: [t, arena, agent, 0, 0]."""
+    slots = np.arange(n_slots)
+    obs = np.zeros((n_slots, OBS), np.float32)
+    obs[:, 0], obs[:, 1], obs[:, 2] = t, slots // N_AGENTS, slots % N_AGENTS
+    return obs
+
+
+def filled_buffer(steps=50, timeout_every=7):
+    n_slots = N_ARENAS * N_AGENTS
+    buffer = JointReplayBuffer(
+        1000 * n_slots, spaces.Box(-1e6, 1e6, (OBS,)), spaces.Box(-1, 1, (1,)), device="cpu", n_envs=n_slots, n_agents=N_AGENTS
+    )
+    for t in range(steps):
+        obs, next_obs = encoded(t, n_slots), encoded(t + 1, n_slots)
+        actions = (obs[:, 1:2] * 10 + obs[:, 2:3]) / 100.0  # arena * 10 + agent, scaled into [-1, 1]
+        rewards = t * 100.0 + obs[:, 1] * 10 + obs[:, 2]
+        done = t % timeout_every == timeout_every - 1
+        dones = np.full(n_slots, done)
+        # Odd arenas end by the time limit (bootstrap), even arenas by success (terminal).
+        infos = [{"TimeLimit.truncated": bool(done and (s // N_AGENTS) % 2)} for s in range(n_slots)]
+        buffer.add(obs, next_obs, actions, rewards, dones, infos)
+    return buffer
+
+
+def test_samples_are_whole_arenas_in_agent_order():
+    np.random.seed(0)
+    batch = filled_buffer().sample(256)
+    obs = batch.observations.numpy()
+    assert obs.shape == (256, N_AGENTS, OBS) and batch.actions.shape == (256, N_AGENTS, 1)
+    assert batch.rewards.shape == batch.dones.shape == (256, N_AGENTS, 1)
+    # One time and one arena per sample, agents 0..N-1 in order.
+    assert (obs[:, :, 0] == obs[:, :1, 0]).all() and (obs[:, :, 1] == obs[:, :1, 1]).all()
+    assert (obs[:, :, 2] == np.arange(N_AGENTS)).all()
+    # Actions, rewards and next observations belong to the same (time, arena, agent).
+    np.testing.assert_allclose(batch.actions.numpy()[..., 0], (obs[:, :, 1] * 10 + obs[:, :, 2]) / 100.0, rtol=1e-6)
+    np.testing.assert_allclose(batch.rewards.numpy()[..., 0], obs[:, :, 0] * 100 + obs[:, :, 1] * 10 + obs[:, :, 2])
+    np.testing.assert_array_equal(batch.next_observations.numpy()[:, :, 0], obs[:, :, 0] + 1)
+    assert len(np.unique(obs[:, 0, 1])) == N_ARENAS and len(np.unique(obs[:, 0, 0])) > 10
+
+
+def test_timeouts_are_not_dones():
+    np.random.seed(1)
+    batch = filled_buffer().sample(2000)
+    obs, dones = batch.observations.numpy(), batch.dones.numpy()[..., 0]
+    ended = obs[:, 0, 0] % 7 == 6
+    odd = obs[:, 0, 1] % 2 == 1
+    assert (dones[ended & ~odd] == 1).all()  # success: terminal
+    assert (dones[ended & odd] == 0).all()  # time limit: bootstrapped
+    assert (dones[~ended] == 0).all()
+    assert (ended & odd).any() and (ended & ~odd).any()
+
+
+def test_bad_arguments():
+    box = spaces.Box(-1, 1, (OBS,))
+    with pytest.raises(ValueError, match="cannot be grouped"):
+        JointReplayBuffer(100, box, spaces.Box(-1, 1, (1,)), n_envs=7, n_agents=3)
+    with pytest.raises(ValueError, match="optimize_memory_usage"):
+        JointReplayBuffer(100, box, spaces.Box(-1, 1, (1,)), n_envs=6, n_agents=3, optimize_memory_usage=True)
+    empty = JointReplayBuffer(100, box, spaces.Box(-1, 1, (1,)), n_envs=6, n_agents=3)
+    with pytest.raises(RuntimeError, match="empty"):
+        empty.sample(4)

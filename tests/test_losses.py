@@ -1,0 +1,100 @@
+"""The cognition KL terms and where each loss's gradients go."""
+
+from collections import defaultdict
+
+import pytest
+import torch as th
+
+from sb3_roundup import GCMSA, make_vec_env
+from sb3_roundup.policies.distributions import Gaussian, kl_divergence, pairwise_kl
+
+
+def test_kl_zero_for_equal_and_positive_otherwise():
+    g = Gaussian(th.randn(5, 4), th.randn(5, 4).clamp(-1, 1))
+    assert th.allclose(kl_divergence(g, g), th.zeros(5), atol=1e-6)
+    other = Gaussian(g.mean + 0.3, g.log_std)
+    wider = Gaussian(g.mean, g.log_std + 0.5)
+    assert (kl_divergence(g, other) > 0).all() and (kl_divergence(g, wider) > 0).all()
+    # The analytic value for one dimension: KL(N(0,1) || N(1,1)) = 1/2.
+    unit = Gaussian(th.zeros(1, 1), th.zeros(1, 1))
+    shifted = Gaussian(th.ones(1, 1), th.zeros(1, 1))
+    assert kl_divergence(unit, shifted).item() == pytest.approx(0.5)
+
+
+def test_pairwise_kl_is_zero_only_for_a_consistent_team():
+    same = Gaussian(th.zeros(2, 3, 4), th.zeros(2, 3, 4))
+    assert th.allclose(pairwise_kl(same), th.zeros(2, 3))
+    mean = th.zeros(2, 3, 4)
+    mean[:, 0] = 1.0  # agent 0 disagrees with the others
+    tcd = pairwise_kl(Gaussian(mean, th.zeros(2, 3, 4)))
+    assert (tcd > 0).all()
+    assert th.allclose(tcd[:, 0], th.full((2,), 2.0))  # mean over k != 0 of KL = 4 * 1/2
+
+
+@pytest.fixture(scope="module")
+def model():
+    model = GCMSA(
+        "MlpPolicy", make_vec_env("roundup-3v1", n_envs=2, seed=0, max_steps=20), seed=0, learning_starts=50, batch_size=16
+    )
+    model.learn(120)
+    return model
+
+
+def _grads(module):
+    return [p.grad for p in module.parameters()]
+
+
+def _zero_all(model):
+    model.actor.zero_grad(set_to_none=True)
+    model.critic.zero_grad(set_to_none=True)
+    model.actor_target.zero_grad(set_to_none=True)
+    model.critic_target.zero_grad(set_to_none=True)
+
+
+def test_critic_loss_leaves_the_actor_untouched(model):
+    data = model.replay_buffer.sample(16)
+    _zero_all(model)
+    loss, _ = model._critic_loss(data, defaultdict(list))
+    loss.backward()
+    assert all(g is None for g in _grads(model.actor)) and all(g is None for g in _grads(model.actor_target))
+    assert all(g is None for g in _grads(model.critic_target))
+    assert any(g is not None and g.abs().sum() > 0 for g in _grads(model.critic))
+
+
+def test_actor_cognition_losses_do_not_move_the_global_cognition(model):
+    data = model.replay_buffer.sample(16)
+    _, critic_output = model._critic_loss(data, defaultdict(list))
+    _zero_all(model)
+    own = model.actor(data.observations)
+    scd = model._extra_actor_loss(data, own, critic_output, defaultdict(list))
+    scd.backward()
+    assert all(p.grad is None for p in model.critic.parameters())  # stop_grad on p(g | o, a)
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.actor.cognition.parameters())
+    assert all(p.grad is None for p in model.actor.mip.parameters())  # the action head is not a cognition
+
+
+def test_policy_gradient_reaches_the_actor_through_the_critic(model):
+    data = model.replay_buffer.sample(16)
+    _, critic_output = model._critic_loss(data, defaultdict(list))
+    _zero_all(model)
+    saved = model.beta, model.lambda_scd
+    model.beta = model.lambda_scd = 0.0  # the policy gradient alone
+    try:
+        model._actor_loss(data, critic_output, defaultdict(list)).backward()
+    finally:
+        model.beta, model.lambda_scd = saved
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.actor.mip.parameters())
+    assert all(p.grad is None for p in model.actor_target.parameters())
+
+
+def test_own_action_q_matches_the_full_joint_evaluation(model):
+    """The one-pass Q_i(o, a_-i, mu(o_i)) equals evaluating the critic with a_i replaced, agent by agent."""
+    data = model.replay_buffer.sample(8)
+    with th.no_grad():
+        own = model.actor(data.observations).actions
+        fast = model.critic.q_with_own_action(data.observations, data.actions, own)
+        for i in range(data.actions.shape[1]):
+            joint = data.actions.clone()
+            joint[:, i] = own[:, i]
+            slow = model.critic(data.observations, joint).q_values[0][:, i]
+            assert th.allclose(fast[:, i], slow, atol=1e-5)
