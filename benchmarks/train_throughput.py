@@ -29,6 +29,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from env_throughput import write_section  # noqa: E402
 
 from sb3_roundup import GCMSA, MADDPG, make_vec_env  # noqa: E402
+from sb3_roundup.algorithms.base import frozen  # noqa: E402
 
 SHARED = dict(learning_rate=1e-3, batch_size=256, train_freq=1, gradient_steps=1, learning_starts=1000, gamma=0.95, seed=0)
 
@@ -67,17 +68,18 @@ def gcmsa_breakdown(repeats: int) -> dict[str, float]:
         t3 = time.perf_counter()
         model._optimise(model.critic, critic_loss)
         t4 = time.perf_counter()
-        actor_loss = model._actor_loss(data, critic_output, logs)
-        t5 = time.perf_counter()
-        model._optimise(model.actor, actor_loss)
+        with frozen(model.critic):  # as train() does
+            actor_loss = model._actor_loss(data, critic_output, logs)
+            t5 = time.perf_counter()
+            model._optimise(model.actor, actor_loss)
         t6 = time.perf_counter()
         del target
         phases["sample joint batch"] += t1 - t0
         phases["TD target (target actor + target critic)"] += t2 - t1
         phases["critic losses (includes a second TD target)"] += t3 - t2
         phases["critic backward + Adam"] += t4 - t3
-        phases["actor losses (actor, one-pass Q_i, KLs)"] += t5 - t4
-        phases["actor backward + Adam"] += t6 - t5
+        phases["actor losses (actor, one-pass Q_i, KLs; every 2nd step)"] += t5 - t4
+        phases["actor backward + Adam (every 2nd step)"] += t6 - t5
     return {k: v * 1000 / repeats for k, v in phases.items()}
 
 

@@ -18,6 +18,8 @@ from __future__ import annotations
 import io
 import pathlib
 from collections import defaultdict
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any, TypeVar
 
 import numpy as np
@@ -36,6 +38,20 @@ from sb3_roundup.env.observation import ObservationLayout
 from sb3_roundup.policies.base import ActorOutput, CentralisedPolicy, CriticOutput
 
 SelfCentralised = TypeVar("SelfCentralised", bound="CentralisedOffPolicyAlgorithm")
+
+
+@contextmanager
+def frozen(module: th.nn.Module) -> Iterator[None]:
+    """Stop gradients into ``module``'s parameters for a while.
+
+    The actor learns through the critic; with the critic frozen, backward skips the critic's
+    weight gradients, which the actor's optimiser would never use (a third of the update's time).
+    """
+    module.requires_grad_(False)
+    try:
+        yield
+    finally:
+        module.requires_grad_(True)
 
 
 def arena_structure(env: VecEnv) -> tuple[int, ObservationLayout]:
@@ -222,8 +238,9 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             logs["critic_loss"].append(critic_loss.item())
 
             if self._n_updates % self.policy_delay == 0:
-                actor_loss = self._actor_loss(data, critic_output, logs)
-                self._optimise(self.actor, actor_loss)
+                with frozen(self.critic):
+                    actor_loss = self._actor_loss(data, critic_output, logs)
+                    self._optimise(self.actor, actor_loss)
                 logs["actor_loss"].append(actor_loss.item())
                 polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
                 polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)

@@ -58,6 +58,10 @@ class SoftAttention(nn.Module):
         return th.relu(context), weights.transpose(-1, -2)
 
 
+@th.no_grad()
 def attention_entropy(weights: th.Tensor) -> th.Tensor:
-    """Mean entropy (nats) of attention weights ``(..., T)``; rows that see nothing count as 0."""
+    """Mean entropy (nats) of attention weights ``(..., T)``; rows that see nothing count as 0.
+
+    A diagnostic for the logs only, so it is kept out of the autograd graph.
+    """
     return -(weights * th.log(weights.clamp_min(1e-12))).sum(dim=-1).mean()
