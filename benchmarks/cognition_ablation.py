@@ -33,7 +33,6 @@ def run(decoder: bool, seed: int, steps: int) -> tuple[float, float, float]:
         seed=seed,
         learning_starts=2000,
         decoder_coef=1.0 if decoder else 0.0,
-        policy_kwargs=dict(cognition_decoder=decoder),
     )
     model.learn(steps)
     spread = model.logger.name_to_value["train/latent_spread"]

@@ -13,5 +13,5 @@ def test_gcmsa_learns_to_round_up_on_the_easy_setting():
     trained = run_episodes("roundup-3v1", model_policy(model), n_episodes=50, seed=10_000, **EASY_SETTING)
     random = run_episodes("roundup-3v1", random_policy(0), n_episodes=50, seed=10_000, **EASY_SETTING)
     assert random.success_rate == 0.0
-    assert trained.success_rate >= 0.2, trained.summary()
+    assert trained.success_rate >= 0.5, trained.summary()
     assert trained.team_reward.mean() > random.team_reward.mean() + 20

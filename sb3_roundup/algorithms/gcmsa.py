@@ -28,7 +28,8 @@ class GCMSA(CentralisedOffPolicyAlgorithm):
     local q(g | o_i) from the actor, global p(g | o, a) from the critic. The losses:
 
     * critic: TD (Eq. 27) + ``alpha`` * TCD, TCD = mean over k != i of KL(p_i || p_k) (Eq. 26, 28),
-      + ``decoder_coef`` * the error of decoding the agent's target tokens from a sample of p_i;
+      + ``decoder_coef`` * the error of decoding the agent's target tokens from a sample of p_i
+      (off by default);
     * actor: -Q_i(o, a_{-i}, mu(o_i)) (Eq. 31) + ``lambda_scd`` * KL(q_i || stop_grad(p_i)) (Eq. 29)
       + ``beta`` * mean over k != i of KL(q_i || q_k) (Eq. 30).
 
@@ -37,9 +38,10 @@ class GCMSA(CentralisedOffPolicyAlgorithm):
     :param alpha: weight of the critic's team cognitive dissonance (Eq. 28; Table 2: 0.5).
     :param lambda_scd: weight of the actor's self cognitive dissonance (Eq. 32; Table 2: lambda = 0.2).
     :param beta: weight of the actor's local team cognitive dissonance (Eq. 32; Table 2: 0.8).
-    :param decoder_coef: weight of the target-token reconstruction from the global cognition, which
-        keeps the KL terms from collapsing every latent to one constant (0 turns it off; the policy
-        must then be built with ``policy_kwargs=dict(cognition_decoder=False)`` or it idles).
+    :param decoder_coef: weight of the target-token reconstruction from the global cognition (the
+        p(s_t | g_t) of Eq. 25), which keeps the KL terms from collapsing every latent to one
+        constant. Off (0) by default: on the easy setting it keeps the latent meaningful but halves
+        the success rate at a short budget (``docs/algorithms.md``); 1.0 turns it on.
     :param kwargs: the shared off-policy parameters, documented on :class:`~sb3_roundup.algorithms.maddpg.MADDPG`:
         ``learning_rate`` (Table 2: 0.001), ``buffer_size``, ``learning_starts``, ``batch_size``,
         ``tau``, ``gamma`` (Table 2: 0.95), ``train_freq``, ``gradient_steps``, ``action_noise``,
@@ -60,7 +62,7 @@ class GCMSA(CentralisedOffPolicyAlgorithm):
         alpha: float = 0.5,
         lambda_scd: float = 0.2,
         beta: float = 0.8,
-        decoder_coef: float = 1.0,
+        decoder_coef: float = 0.0,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
@@ -68,7 +70,11 @@ class GCMSA(CentralisedOffPolicyAlgorithm):
             if value < 0:
                 raise ValueError(f"{name}={value} is invalid: must be >= 0")
         self.alpha, self.lambda_scd, self.beta, self.decoder_coef = alpha, lambda_scd, beta, decoder_coef
-        super().__init__(policy, env, _init_setup_model=_init_setup_model, **kwargs)
+        policy_kwargs = dict(kwargs.pop("policy_kwargs", None) or {})
+        policy_kwargs.setdefault("cognition_decoder", decoder_coef > 0)  # build the decoder only if it is trained
+        if decoder_coef > 0 and not policy_kwargs["cognition_decoder"]:
+            raise ValueError(f"decoder_coef={decoder_coef} needs policy_kwargs cognition_decoder=True")
+        super().__init__(policy, env, policy_kwargs=policy_kwargs, _init_setup_model=_init_setup_model, **kwargs)
 
     def _extra_critic_loss(
         self, data: JointReplayBufferSamples, output: CriticOutput, logs: dict[str, list[float]]

@@ -180,7 +180,7 @@ class GCMSAPolicy(CentralisedPolicy):
         n_heads: int = 4,
         net_arch: list[int] | None = None,
         latent_dim: int = 8,
-        cognition_decoder: bool = True,
+        cognition_decoder: bool = False,
         **kwargs: Any,
     ) -> None:
         self.embed_dim, self.n_heads, self.latent_dim = embed_dim, n_heads, latent_dim
