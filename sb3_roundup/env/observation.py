@@ -19,6 +19,7 @@ known it stays known. Policies should use :class:`ObservationLayout` rather than
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,8 +97,9 @@ class ObservationLayout:
         return getattr(self, block).fields.index(field)
 
 
+@functools.lru_cache(maxsize=16)
 def teammate_index(n_uavs: int) -> np.ndarray:
-    """``(N, N - 1)``: for UAV i, the other UAVs in increasing index order."""
+    """``(N, N - 1)``: for UAV i, the other UAVs in increasing index order (cached; do not modify)."""
     return np.array([[k for k in range(n_uavs) if k != i] for i in range(n_uavs)], dtype=np.intp).reshape(n_uavs, n_uavs - 1)
 
 

@@ -156,8 +156,3 @@ class ScriptedController:
         weight = np.clip(1.0 - surface / horizon, 0.0, 1.0) * 4 * horizon
         norm = np.maximum(np.linalg.norm(offset, axis=-1), 1e-9)
         return -((weight / norm)[..., None] * offset).sum(axis=-2)
-
-
-def scripted_policy(config: RoundupConfig, **kwargs) -> ScriptedController:
-    """The scripted controller for a config (see :class:`ScriptedController` for the knobs)."""
-    return ScriptedController(config, **kwargs)
