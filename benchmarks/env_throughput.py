@@ -14,13 +14,12 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import re
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from report import publish, table
 
 from sb3_roundup import make_vec_env, parallel_env
 from sb3_roundup.env.config import make_config
@@ -101,22 +100,6 @@ def breakdown(scenario: str, n_arenas: int, steps: int = 100) -> dict[str, float
     return phases
 
 
-def write_section(text: str, name: str = "env-throughput") -> None:
-    """Replace the text between ``<!-- name:begin -->`` and ``<!-- name:end -->`` in BENCHMARKS.md (atomically)."""
-    path = ROOT / "BENCHMARKS.md"
-    current = path.read_text() if path.exists() else "# Benchmarks\n"
-    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
-    block = f"{begin}\n{text}\n{end}"
-    if begin in current:
-        updated = re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda _: block, current, flags=re.S)
-    else:
-        updated = current.rstrip() + "\n\n" + block + "\n"
-    fd, tmp = tempfile.mkstemp(dir=ROOT, prefix=".BENCHMARKS.", suffix=".md")
-    with os.fdopen(fd, "w") as f:
-        f.write(updated)
-    os.replace(tmp, path)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", default="roundup-3v1")
@@ -140,33 +123,22 @@ def main() -> None:
         f"Environment throughput on {args.scenario}, random actions, agent-steps per second "
         f"(one agent acting for one step = 1). ParallelEnv (one arena, dict API): **{parallel:,.0f}**.",
         "",
-        "| arenas B | slots | SuperSuit VecEnv | native VecEnv | native / SuperSuit | bare core (no info dicts) |",
-        "|---:|---:|---:|---:|---:|---:|",
     ]
     n = make_config(args.scenario).n_uavs
-    for b, ss, native, core in rows:
-        lines.append(f"| {b} | {b * n} | {ss:,.0f} | {native:,.0f} | {native / ss:.1f}x | {core:,.0f} |")
+    header = ["arenas B", "slots", "SuperSuit VecEnv", "native VecEnv", "native / SuperSuit", "bare core (no info dicts)"]
+    lines += table(
+        header, [[f"{b}", f"{b * n}", f"{ss:,.0f}", f"{nat:,.0f}", f"{nat / ss:.1f}x", f"{c:,.0f}"] for b, ss, nat, c in rows]
+    )
     phases = breakdown(args.scenario, sizes[-1])
     whole = phases["whole VecEnv step"]
-    lines += [
-        "",
-        f"Where a native step's time goes at B = {sizes[-1]} (ms per step, phases timed separately):",
-        "",
-        "| phase | ms | share |",
-        "|---|---:|---:|",
-    ]
-    for name, ms in phases.items():
-        lines.append(f"| {name} | {ms:.2f} | {ms / whole:.0%} |")
+    lines += ["", f"Where a native step's time goes at B = {sizes[-1]} (ms per step, phases timed separately):", ""]
+    lines += table(["phase", "ms", "share"], [[name, f"{ms:.2f}", f"{ms / whole:.0%}"] for name, ms in phases.items()])
     lines += [
         "",
         f"Command: `python benchmarks/env_throughput.py --budget {budget:g}`; {os.cpu_count()} CPUs, "
         f"Python {platform.python_version()}, numpy {np.__version__}, {time.strftime('%Y-%m-%d')}.",
     ]
-    text = "\n".join(lines)
-    print(text)
-    if not args.quick:
-        write_section(text)
-        print(f"updated {ROOT / 'BENCHMARKS.md'}", file=sys.stderr)
+    publish(lines, "env-throughput", args.quick)
 
 
 if __name__ == "__main__":

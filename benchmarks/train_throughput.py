@@ -21,15 +21,13 @@ from collections import defaultdict
 
 import numpy as np
 import torch as th
+from report import publish, table
 from stable_baselines3 import TD3
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import VecMonitor
 
-sys.path.insert(0, os.path.dirname(__file__))
-from env_throughput import write_section  # noqa: E402
-
-from sb3_roundup import GCMSA, MADDPG, make_vec_env  # noqa: E402
-from sb3_roundup.algorithms.base import frozen  # noqa: E402
+from sb3_roundup import GCMSA, MADDPG, make_vec_env
+from sb3_roundup.algorithms.base import frozen
 
 SHARED = dict(learning_rate=1e-3, batch_size=256, train_freq=1, gradient_steps=1, learning_starts=1000, gamma=0.95, seed=0)
 
@@ -99,29 +97,17 @@ def main() -> None:
         f"Training throughput on roundup-3v1, native view with 8 arenas (24 slots), {steps:,} agent-steps timed "
         "after warm-up, agent-steps per second of wall time with updates:",
         "",
-        "| algorithm | agent-steps/s | cost per agent-step vs MADDPG |",
-        "|---|---:|---:|",
     ]
-    for name, rate in rates.items():
-        lines.append(f"| {name} | {rate:,.0f} | {rates['MADDPG'] / rate:.2f}x |")
-    lines += [
-        "",
-        "GCMSA's update, ms per gradient step by phase (batch 256 arenas x 3 agents):",
-        "",
-        "| phase | ms |",
-        "|---|---:|",
-    ]
-    for name, ms in phases.items():
-        lines.append(f"| {name} | {ms:.2f} |")
+    header = ["algorithm", "agent-steps/s", "cost per agent-step vs MADDPG"]
+    lines += table(header, [[name, f"{rate:,.0f}", f"{rates['MADDPG'] / rate:.2f}x"] for name, rate in rates.items()])
+    lines += ["", "GCMSA's update, ms per gradient step by phase (batch 256 arenas x 3 agents):", ""]
+    lines += table(["phase", "ms"], [[name, f"{ms:.2f}"] for name, ms in phases.items()])
     lines += [
         "",
         f"Command: `python benchmarks/train_throughput.py --steps {steps}`; {os.cpu_count()} CPUs, torch {th.__version__} "
         f"({th.get_num_threads()} threads), Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}.",
     ]
-    text = "\n".join(lines)
-    print(text)
-    if not args.quick:
-        write_section(text, "train-throughput")
+    publish(lines, "train-throughput", args.quick)
 
 
 if __name__ == "__main__":
