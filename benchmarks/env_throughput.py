@@ -16,7 +16,6 @@ import os
 import platform
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from report import publish, table
@@ -24,8 +23,6 @@ from report import publish, table
 from sb3_roundup import make_vec_env, parallel_env
 from sb3_roundup.env.config import make_config
 from sb3_roundup.env.core import RoundupCore
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def timed(step, agents_per_step: int, budget_s: float, min_steps: int = 3) -> float:
