@@ -72,3 +72,23 @@ def test_rejects_bad_hyperparameters():
         GCMSA("MlpPolicy", env, decoder_coef=1.0, policy_kwargs=dict(cognition_decoder=False))
     with pytest.raises(ValueError, match="n_heads"):
         GCMSA("MlpPolicy", env, policy_kwargs=dict(n_heads=3, embed_dim=32))
+
+
+def test_tensorboard_gets_every_loss_term(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    model = GCMSA(
+        "MlpPolicy",
+        make_vec_env("roundup-3v1", n_envs=2, seed=0, max_steps=20),
+        seed=0,
+        tensorboard_log=str(tmp_path),
+        **SHORT,
+    )
+    model.learn(150, log_interval=1)
+    (run,) = tmp_path.iterdir()
+    assert run.name.startswith("GCMSA")
+    events = EventAccumulator(str(run))
+    events.Reload()
+    tags = set(events.Tags()["scalars"])
+    assert {"train/critic_loss", "train/tcd_loss", "train/scd_loss", "train/local_tcd_loss", "train/attention_entropy"} <= tags
+    assert "rollout/ep_rew_mean" in tags
