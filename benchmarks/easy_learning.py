@@ -7,6 +7,7 @@ over 100 held-out evaluation episodes, with the training wall time. Prints a mar
 ``docs/algorithms.md`` quotes it.
 
     python benchmarks/easy_learning.py [--steps 36000] [--seeds 0 1 2]
+    python benchmarks/easy_learning.py --curve docs/img/easy-learning.png --seeds 0   # learning curves
 """
 
 from __future__ import annotations
@@ -42,13 +43,46 @@ def train(name: str, seed: int, steps: int):
     return model, time.perf_counter() - start
 
 
+def learning_curves(algos: list[str], seed: int, steps: int, every: int, path: str) -> None:
+    """Success over 50 evaluation episodes every ``every`` agent-steps, one line per algorithm, as a PNG."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6, 4), dpi=120)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    for name in algos:
+        model, _ = train(name, seed, 0)
+        xs, ys = [0], [0.0]
+        while model.num_timesteps < steps:
+            model.learn(every, reset_num_timesteps=False)
+            xs.append(model.num_timesteps)
+            ys.append(run_episodes("roundup-3v1", model_policy(model), 50, seed=50_000, **EASY_SETTING).success_rate)
+            print(name, xs[-1], ys[-1], flush=True)
+        ax.plot(xs, ys, marker="o", label=name)
+    ax.set_xlabel("agent-steps")
+    ax.set_ylabel("success rate (50 episodes)")
+    ax.set_title(f"easy setting, seed {seed}")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    print(f"wrote {path}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=36_000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--algos", nargs="+", default=["GCMSA", "GCMSA+decoder", "MADDPG", "TD3"])
+    parser.add_argument("--curve", help="instead of the table, write learning curves (first seed) to this PNG")
+    parser.add_argument("--every", type=int, default=6000, help="agent-steps between curve points")
     args = parser.parse_args()
     th.set_num_threads(1)
+    if args.curve:
+        learning_curves(args.algos, args.seeds[0], args.steps, args.every, args.curve)
+        return
     print(f"| algorithm | success per seed | mean success | train time per seed (s) |  ({args.steps:,} agent-steps)")
     print("|---|---|---:|---:|")
     for name in args.algos:
