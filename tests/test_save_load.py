@@ -40,6 +40,15 @@ def test_save_load_round_trip(algo, tmp_path):
     np.testing.assert_array_equal(alone.predict(obs, deterministic=True)[0], before_actions)
 
 
+def test_save_is_atomic_and_appends_zip(tmp_path):
+    model = MADDPG("MlpPolicy", make_vec_env("roundup-3v1", n_envs=1), seed=0, **SHORT)
+    model.save(tmp_path / "ckpt")
+    model.save(tmp_path / "ckpt")  # replaces the earlier save in one rename
+    model.save_replay_buffer(tmp_path / "buffer")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["buffer.pkl", "ckpt.zip"]  # no temporary left
+    assert MADDPG.load(tmp_path / "ckpt").n_agents == 3
+
+
 def test_load_onto_another_layout_is_refused(tmp_path):
     model = GCMSA("MlpPolicy", make_vec_env("roundup-3v1", n_envs=1), seed=0, **SHORT)
     model.save(tmp_path / "gcmsa.zip")

@@ -16,9 +16,11 @@ Subclasses add loss terms through :meth:`_extra_critic_loss` and :meth:`_extra_a
 from __future__ import annotations
 
 import io
+import os
 import pathlib
+import tempfile
 from collections import defaultdict
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
@@ -52,6 +54,27 @@ def frozen(module: th.nn.Module) -> Iterator[None]:
         yield
     finally:
         module.requires_grad_(True)
+
+
+@contextmanager
+def atomic_file(path: str | pathlib.Path, default_suffix: str) -> Iterator[Any]:
+    """A binary file object whose content replaces ``path`` in one rename when the block succeeds.
+
+    As SB3 does, ``.default_suffix`` is appended to a path that has no suffix. On an error the
+    temporary file is removed and whatever stood at ``path`` is left as it was.
+    """
+    final = pathlib.Path(path)
+    if final.suffix == "":
+        final = final.with_name(f"{final.name}.{default_suffix}")
+    final.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=final.parent, prefix=f".{final.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as file:
+            yield file
+        os.replace(tmp, final)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
 
 
 def arena_structure(env: VecEnv) -> tuple[int, ObservationLayout]:
@@ -236,6 +259,29 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
+
+    def save(
+        self,
+        path: str | pathlib.Path | io.BufferedIOBase,
+        exclude: Iterable[str] | None = None,
+        include: Iterable[str] | None = None,
+    ) -> None:
+        """SB3's ``save`` (a ``.zip`` is appended to a path without suffix), written atomically: to a
+        temporary file beside the target, then renamed over it, so an interrupted save never leaves
+        a truncated checkpoint in place of a good one."""
+        if isinstance(path, io.BufferedIOBase):
+            super().save(path, exclude, include)
+            return
+        with atomic_file(path, "zip") as file:
+            super().save(file, exclude, include)
+
+    def save_replay_buffer(self, path: str | pathlib.Path | io.BufferedIOBase) -> None:
+        """SB3's ``save_replay_buffer`` (``.pkl`` appended to a path without suffix), written atomically."""
+        if isinstance(path, io.BufferedIOBase):
+            super().save_replay_buffer(path)
+            return
+        with atomic_file(path, "pkl") as file:
+            super().save_replay_buffer(file)
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "actor", "critic", "actor_target", "critic_target", "_env_structure"]
