@@ -12,8 +12,10 @@ Actor, the local perspective (Eq. 20-22, Fig. 6):
 
 Critic, the global perspective (Eq. 23-24): each agent k's (o_k, a_k) is encoded; agent i's
 encoding attends over the other agents' encodings (as in MAAC) and over its target embeddings
-(Eq. 23); Q_i is a fully connected head on [e_i, agents' context, targets' context] (Eq. 24), with
-shared parameters for every i. The global goal cognition p(g | o, a) is a diagonal Gaussian from
+(Eq. 23); Q_i is a fully connected head on [e_i, agents' context, targets' context, a_i] (Eq. 24),
+with shared parameters for every i. Each (o_k, a_k) is encoded by two layers and a_i also enters
+the Q head directly: with a single ReLU layer Q_i was near-monotone in a_i and the actor saturated.
+The global goal cognition p(g | o, a) is a diagonal Gaussian from
 the same features, and an optional decoder reads the agent's target tokens back from a sample of
 it (the p(s_t | g_t) of Eq. 25), which keeps the KL terms from collapsing every latent to one
 constant.
