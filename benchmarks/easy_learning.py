@@ -1,4 +1,5 @@
-"""Short-budget learning on the easy setting: GCMSA, MADDPG and SB3's TD3, same budget and seeds.
+"""Short-budget learning: GCMSA, MADDPG and SB3's TD3, same budget and seeds, on the easy setting
+or (``--setting full``) the full roundup-3v1 preset.
 
 The easy setting (``sb3_roundup.env.config.EASY_SETTING``: a near-static target in a small open
 arena, 50-step episodes) is where ``tests/test_learning.py`` checks that GCMSA learns. This runs
@@ -8,6 +9,7 @@ over 100 held-out evaluation episodes, with the training wall time. Prints a mar
 
     python benchmarks/easy_learning.py [--steps 36000] [--seeds 0 1 2]
     python benchmarks/easy_learning.py --curve docs/img/easy-learning.png --seeds 0   # learning curves
+    python benchmarks/easy_learning.py --setting full --steps 400000 --seeds 0 --algos GCMSA TD3
 """
 
 from __future__ import annotations
@@ -25,10 +27,14 @@ from sb3_roundup import GCMSA, MADDPG, make_vec_env
 from sb3_roundup.env.config import EASY_SETTING
 from sb3_roundup.evaluation import model_policy, run_episodes
 
+#: The two settings: the easy one (4 arenas) and the full roundup-3v1 preset (8 arenas).
+SETTINGS = {"easy": (EASY_SETTING, 4, 2000), "full": ({}, 8, 5000)}
 
-def train(name: str, seed: int, steps: int):
-    env = make_vec_env("roundup-3v1", n_envs=4, seed=seed, **EASY_SETTING)
-    shared = dict(seed=seed, learning_starts=2000, gamma=0.95, learning_rate=1e-3)
+
+def train(name: str, seed: int, steps: int, setting: str = "easy"):
+    overrides, n_envs, learning_starts = SETTINGS[setting]
+    env = make_vec_env("roundup-3v1", n_envs=n_envs, seed=seed, **overrides)
+    shared = dict(seed=seed, learning_starts=learning_starts, gamma=0.95, learning_rate=1e-3)
     if name == "TD3":
         noise = NormalActionNoise(np.zeros(1), 0.1 * np.ones(1))
         model = TD3(
@@ -43,7 +49,7 @@ def train(name: str, seed: int, steps: int):
     return model, time.perf_counter() - start
 
 
-def learning_curves(algos: list[str], seed: int, steps: int, every: int, path: str) -> None:
+def learning_curves(algos: list[str], seed: int, steps: int, every: int, path: str, setting: str) -> None:
     """Success over 50 evaluation episodes every ``every`` agent-steps, one line per algorithm, as a PNG."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -52,17 +58,17 @@ def learning_curves(algos: list[str], seed: int, steps: int, every: int, path: s
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     for name in algos:
-        model, _ = train(name, seed, 0)
+        model, _ = train(name, seed, 0, setting)
         xs, ys = [0], [0.0]
         while model.num_timesteps < steps:
             model.learn(every, reset_num_timesteps=False)
             xs.append(model.num_timesteps)
-            ys.append(run_episodes("roundup-3v1", model_policy(model), 50, seed=50_000, **EASY_SETTING).success_rate)
+            ys.append(run_episodes("roundup-3v1", model_policy(model), 50, seed=50_000, **SETTINGS[setting][0]).success_rate)
             print(name, xs[-1], ys[-1], flush=True)
         ax.plot(xs, ys, marker="o", label=name)
     ax.set_xlabel("agent-steps")
     ax.set_ylabel("success rate (50 episodes)")
-    ax.set_title(f"easy setting, seed {seed}")
+    ax.set_title(f"{setting} setting, seed {seed}")
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
     ax.legend()
@@ -76,20 +82,24 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=36_000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--algos", nargs="+", default=["GCMSA", "GCMSA+decoder", "MADDPG", "TD3"])
+    parser.add_argument("--setting", choices=sorted(SETTINGS), default="easy", help="easy (default) or the full roundup-3v1")
     parser.add_argument("--curve", help="instead of the table, write learning curves (first seed) to this PNG")
     parser.add_argument("--every", type=int, default=6000, help="agent-steps between curve points")
     args = parser.parse_args()
     th.set_num_threads(1)
     if args.curve:
-        learning_curves(args.algos, args.seeds[0], args.steps, args.every, args.curve)
+        learning_curves(args.algos, args.seeds[0], args.steps, args.every, args.curve, args.setting)
         return
-    print(f"| algorithm | success per seed | mean success | train time per seed (s) |  ({args.steps:,} agent-steps)")
+    print(
+        "| algorithm | success per seed | mean success | train time per seed (s) |",
+        f"({args.setting}, {args.steps:,} agent-steps)",
+    )
     print("|---|---|---:|---:|")
     for name in args.algos:
         successes, times = [], []
         for seed in args.seeds:
-            model, seconds = train(name, seed, args.steps)
-            stats = run_episodes("roundup-3v1", model_policy(model), 100, seed=50_000, **EASY_SETTING)
+            model, seconds = train(name, seed, args.steps, args.setting)
+            stats = run_episodes("roundup-3v1", model_policy(model), 100, seed=50_000, **SETTINGS[args.setting][0])
             successes.append(stats.success_rate)
             times.append(seconds)
         per_seed = " / ".join(f"{s:.2f}" for s in successes)

@@ -75,8 +75,8 @@ class RoundupConfig:
     max_steps: int = 200
     boundary_margin: float = 100.0
     obstacle_margin: float = 100.0
-    reward_distance: float = 0.1
-    reward_angle: float = 0.05
+    reward_distance: float = 0.5
+    reward_angle: float = 0.5
     reward_obstacle: float = 0.5
     reward_boundary: float = 0.5
     reward_collision: float = 0.5
@@ -205,10 +205,12 @@ def make_config(scenario: str | RoundupConfig = "roundup-3v1", **overrides: Any)
 
 
 #: Overrides that make roundup-3v1 easy, for quick learning checks: an almost static target in a
-#: small open arena, a wide capture ring, 50-step episodes and a stronger pull towards the target.
-#: Random play still scores 0 there.
+#: small open arena, a wide capture ring, 50-step episodes. Random play still scores 0 there. The
+#: reward weights are pinned: with a static target the spreading term matters less, and at the
+#: default weight (0.5) it slows early learning (0.32 success after 36k agent-steps, against 0.86).
 EASY_SETTING: dict[str, Any] = dict(
     reward_distance=0.5,
+    reward_angle=0.05,
     arena_size=1500.0,
     n_obstacles=0,
     target_speed=0.5,
