@@ -15,6 +15,7 @@ over 100 held-out evaluation episodes, with the training wall time. Prints a mar
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import numpy as np
@@ -31,8 +32,9 @@ from sb3_roundup.evaluation import model_policy, run_episodes
 SETTINGS = {"easy": (EASY_SETTING, 4, 2000), "full": ({}, 8, 5000)}
 
 
-def train(name: str, seed: int, steps: int, setting: str = "easy"):
+def train(name: str, seed: int, steps: int, setting: str = "easy", extra: dict | None = None):
     overrides, n_envs, learning_starts = SETTINGS[setting]
+    overrides = {**overrides, **(extra or {})}
     env = make_vec_env("roundup-3v1", n_envs=n_envs, seed=seed, **overrides)
     shared = dict(seed=seed, learning_starts=learning_starts, gamma=0.95, learning_rate=1e-3)
     if name == "TD3":
@@ -83,6 +85,9 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--algos", nargs="+", default=["GCMSA", "GCMSA+decoder", "MADDPG", "TD3"])
     parser.add_argument("--setting", choices=sorted(SETTINGS), default="easy", help="easy (default) or the full roundup-3v1")
+    parser.add_argument(
+        "--env-kwargs", type=json.loads, default={}, help="RoundupConfig overrides as JSON, e.g. '{\"reward_angle\": 0.05}'"
+    )
     parser.add_argument("--curve", help="instead of the table, write learning curves (first seed) to this PNG")
     parser.add_argument("--every", type=int, default=6000, help="agent-steps between curve points")
     args = parser.parse_args()
@@ -92,14 +97,15 @@ def main() -> None:
         return
     print(
         "| algorithm | success per seed | mean success | train time per seed (s) |",
-        f"({args.setting}, {args.steps:,} agent-steps)",
+        f"({args.setting}, {args.steps:,} agent-steps, overrides {args.env_kwargs})",
     )
     print("|---|---|---:|---:|")
     for name in args.algos:
         successes, times = [], []
         for seed in args.seeds:
-            model, seconds = train(name, seed, args.steps, args.setting)
-            stats = run_episodes("roundup-3v1", model_policy(model), 100, seed=50_000, **SETTINGS[args.setting][0])
+            model, seconds = train(name, seed, args.steps, args.setting, args.env_kwargs)
+            overrides = {**SETTINGS[args.setting][0], **args.env_kwargs}
+            stats = run_episodes("roundup-3v1", model_policy(model), 100, seed=50_000, **overrides)
             successes.append(stats.success_rate)
             times.append(seconds)
         per_seed = " / ".join(f"{s:.2f}" for s in successes)
