@@ -12,13 +12,11 @@ ratios native / SuperSuit, into ``BENCHMARKS.md`` between the ``env-throughput``
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import sys
 import time
 
 import numpy as np
-from report import publish, table
+from report import footer, publish, table
 
 from sb3_roundup import make_vec_env, parallel_env
 from sb3_roundup.env.config import make_config
@@ -130,11 +128,7 @@ def main() -> None:
     whole = phases["whole VecEnv step"]
     lines += ["", f"Where a native step's time goes at B = {sizes[-1]} (ms per step, phases timed separately):", ""]
     lines += table(["phase", "ms", "share"], [[name, f"{ms:.2f}", f"{ms / whole:.0%}"] for name, ms in phases.items()])
-    lines += [
-        "",
-        f"Command: `python benchmarks/env_throughput.py --budget {budget:g}`; {os.cpu_count()} CPUs, "
-        f"Python {platform.python_version()}, numpy {np.__version__}, {time.strftime('%Y-%m-%d')}.",
-    ]
+    lines += footer(f"python benchmarks/env_throughput.py --budget {budget:g}", f"numpy {np.__version__}")
     publish(lines, "env-throughput", args.quick)
 
 

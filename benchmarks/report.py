@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import os
+import platform
 import re
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -15,6 +17,14 @@ def table(header: list[str], rows: list[list[str]]) -> list[str]:
     """Markdown table lines: the first column left-aligned, the others right-aligned (numbers)."""
     rule = ["---"] + ["---:"] * (len(header) - 1)
     return [f"| {' | '.join(line)} |" for line in (header, rule, *rows)]
+
+
+def footer(command: str, *versions: str) -> list[str]:
+    """The closing line of a report: the command that made it, the machine, the versions, the date."""
+    details = ", ".join(
+        (f"{os.cpu_count()} CPUs", *versions, f"Python {platform.python_version()}", time.strftime("%Y-%m-%d"))
+    )
+    return ["", f"Command: `{command}`; {details}."]
 
 
 def write_section(text: str, name: str) -> None:

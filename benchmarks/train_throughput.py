@@ -13,15 +13,13 @@ target smoothing and policy delay 2 for all three; TD3 and MADDPG use [64, 64] M
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import sys
 import time
 from collections import defaultdict
 
 import numpy as np
 import torch as th
-from report import publish, table
+from report import footer, publish, table
 from stable_baselines3 import TD3
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import VecMonitor
@@ -102,11 +100,9 @@ def main() -> None:
     lines += table(header, [[name, f"{rate:,.0f}", f"{rates['MADDPG'] / rate:.2f}x"] for name, rate in rates.items()])
     lines += ["", "GCMSA's update, ms per gradient step by phase (batch 256 arenas x 3 agents):", ""]
     lines += table(["phase", "ms"], [[name, f"{ms:.2f}"] for name, ms in phases.items()])
-    lines += [
-        "",
-        f"Command: `python benchmarks/train_throughput.py --steps {steps}`; {os.cpu_count()} CPUs, torch {th.__version__} "
-        f"({th.get_num_threads()} threads), Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}.",
-    ]
+    lines += footer(
+        f"python benchmarks/train_throughput.py --steps {steps}", f"torch {th.__version__} ({th.get_num_threads()} threads)"
+    )
     publish(lines, "train-throughput", args.quick)
 
 

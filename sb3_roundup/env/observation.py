@@ -66,6 +66,7 @@ class ObservationLayout:
     obstacles: EntityBlock
 
     @classmethod
+    @functools.lru_cache(maxsize=64)  # immutable, and built on every observation: share one per shape
     def build(cls, n_uavs: int, n_targets: int, n_obstacles: int) -> ObservationLayout:
         blocks = {}
         start = 0

@@ -72,7 +72,7 @@ class RoundupParallelEnv(ParallelEnv, EzPickle):
         self.agents: list[str] = []
         self._observation_space = observation_space(self.layout)
         self._action_space = action_space()
-        self._trail: list[np.ndarray] = []
+        self._trail: list[dict[str, np.ndarray]] = []
         self._renderer = None
 
     def observation_space(self, agent: str) -> spaces.Box:
@@ -86,7 +86,7 @@ class RoundupParallelEnv(ParallelEnv, EzPickle):
     ) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
         self.core.reset_arenas([0], seeds=[seed], options=[options])
         self.agents = self.possible_agents[:]
-        self._trail = [self.core.snapshot()]
+        self._trail = [self.core.snapshot()] if self.render_mode else []
         obs = self.core.observations()[0]
         return {agent: obs[i] for i, agent in enumerate(self.agents)}, {agent: {} for agent in self.agents}
 
@@ -103,7 +103,8 @@ class RoundupParallelEnv(ParallelEnv, EzPickle):
             np.stack([np.asarray(actions[a], dtype=np.float64).reshape(-1) for a in self.agents]), self.config.n_uavs
         )
         result = self.core.step(joint.reshape(1, -1))
-        self._trail.append(self.core.snapshot())
+        if self.render_mode:  # the trail exists for rendering only; stepping without it copies nothing
+            self._trail.append(self.core.snapshot())
         obs = self.core.observations()[0]
         slot_infos = self.core.slot_infos(result)
         agents = self.agents
@@ -117,11 +118,6 @@ class RoundupParallelEnv(ParallelEnv, EzPickle):
         if self.render_mode == "human":
             self.render()
         return observations, rewards, terminated, truncated, infos
-
-    @property
-    def trail(self) -> list[dict[str, np.ndarray]]:
-        """Snapshots of the current episode, one per step from reset (for plots and animations)."""
-        return self._trail
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
