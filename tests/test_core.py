@@ -206,3 +206,20 @@ def test_caught_flags_in_infos(n_targets):
     assert len(infos) == 6
     assert infos[0]["targets_caught"] == (False,) * n_targets
     assert infos[4]["targets_caught"] == tuple(j == 1 for j in range(n_targets))
+
+
+def test_a_target_cannot_fly_through_a_uav():
+    from sb3_roundup.env.target import step_targets
+
+    cfg = CFG.replace(target_wander_turn=0.0, perception_range=10.0)
+    start = np.array([[[1000.0, 1000.0]]])
+    # The UAV sits 300 m straight ahead and the target perceives nothing beyond 10 m: it wanders on at
+    # 25 m a step and would pass through the UAV's body (60 m contact) without the block.
+    uav = np.array([[[1300.0, 1000.0], [200.0, 200.0], [200.0, 400.0]]])
+    position, heading = start, np.zeros((1, 1))
+    for _ in range(20):
+        position, heading, _ = step_targets(
+            position, heading, uav, np.zeros((1, 0, 2)), np.zeros((1, 1), bool), np.zeros((1, 1)), cfg
+        )
+        assert np.linalg.norm(position[0, 0] - uav[0, 0]) >= cfg.uav_radius + cfg.target_radius - 1e-6
+    assert position[0, 0, 0] == pytest.approx(1300.0 - cfg.uav_radius - cfg.target_radius)  # stopped at contact

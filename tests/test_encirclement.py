@@ -125,6 +125,11 @@ def test_circle_covered_basics():
     assert not circle_covered(np.array([0.0, np.pi]), np.array([np.pi / 2, np.pi / 2]), np.array([True, False]))
 
 
-@pytest.mark.parametrize("target, walls", [(OPEN, 0), ((100.0, 1250.0), 1), ((100.0, 2400.0), 2)])
-def test_context_counts_walls(target, walls):
-    assert encirclement_context(np.asarray(target), CFG.arena_size, AT_CAPTURE) == walls
+@pytest.mark.parametrize(
+    "target, walls, into", [(OPEN, 0, None), ((100.0, 1250.0), 1, np.pi), ((100.0, 2400.0), 2, 3 * np.pi / 4)]
+)
+def test_context_counts_walls_and_points_into_them(target, walls, into):
+    count, bearing = encirclement_context(np.asarray(target), CFG.arena_size, AT_CAPTURE)
+    assert count == walls
+    if into is not None:  # west wall: pi; north-west corner: 3 pi / 4
+        assert bearing == pytest.approx(into)

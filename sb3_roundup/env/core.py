@@ -7,12 +7,13 @@ arena's episode depends only on its own seed and actions, never on B or on other
 
 One step (Eq. 12-13 and Section 4):
 
-1. UAV headings change by the clipped heading-rate action, positions advance at constant speed,
+1. UAV headings change by the clipped heading-rate action, then positions advance at constant
+   speed along the new heading (Eq. 13 moves along the old one: docs/environment.md, deviations),
    and are kept inside the arena (a UAV slides along a wall, with the boundary penalty).
 2. A UAV that would end inside an obstacle is put back on its surface (the emergency manoeuvre)
    and penalised; UAVs closer than two body radii are penalised (they fly at slightly different
    altitudes, so contact is not resolved physically).
-3. Targets wander or escape (``target.py``); caught targets stay put.
+3. Targets wander or escape (``target.py``), never through a UAV's body; caught targets stay put.
 4. Detection is shared: once any UAV has been within detection range of a target, all know it.
 5. The success test (``encirclement.py``) marks targets rounded up this step; they stay caught.
 6. Rewards (``rewards.py``); the episode terminates when every target is caught and is
@@ -29,7 +30,7 @@ import numpy as np
 
 from sb3_roundup.env.config import RoundupConfig
 from sb3_roundup.env.encirclement import is_encircled
-from sb3_roundup.env.geometry import norm, push_out_of_obstacles, reduce_small, wrap_angle
+from sb3_roundup.env.geometry import norm, push_out_of_discs, reduce_small, wrap_angle
 from sb3_roundup.env.observation import ObservationLayout, build_observations
 from sb3_roundup.env.rewards import compute_rewards
 from sb3_roundup.env.target import step_targets
@@ -43,6 +44,7 @@ class StepResult:
     terminated: np.ndarray  # (B,)
     truncated: np.ndarray  # (B,)
     newly_caught: np.ndarray  # (B, M)
+    reward_terms: dict[str, np.ndarray]  # each (B, N): the unweighted terms of rewards.py
 
 
 class RoundupCore:
@@ -146,7 +148,7 @@ class RoundupCore:
         heading = wrap_angle(self.uav_heading + actions * cfg.max_turn_per_step)
         velocity = cfg.uav_speed * cfg.dt * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
         position = np.clip(self.uav_pos + velocity, cfg.uav_radius, cfg.arena_size - cfg.uav_radius)
-        position, hit_obstacle = push_out_of_obstacles(position, self.obstacle_pos, cfg.obstacle_radius + cfg.uav_radius)
+        position, hit_obstacle = push_out_of_discs(position, self.obstacle_pos, cfg.obstacle_radius + cfg.uav_radius)
         pair = position[:, :, None, :] - position[:, None, :, :]
         touching = pair[..., 0] ** 2 + pair[..., 1] ** 2 < (2 * cfg.uav_radius) ** 2
         np.einsum("bii->bi", touching)[...] = False
@@ -162,12 +164,14 @@ class RoundupCore:
 
         active = ~self.caught
         newly_caught = active & self.success_mask()
-        rewards, _ = compute_rewards(position, self.target_pos, self.obstacle_pos, active, newly_caught, collided, cfg)
+        rewards, terms = compute_rewards(
+            position, self.target_pos, self.obstacle_pos, active, self.known, newly_caught, collided, cfg
+        )
         self.caught = self.caught | newly_caught
         self.team_return += rewards.sum(axis=1)
         terminated = self.caught.all(axis=1)
         truncated = ~terminated & (self.steps >= cfg.max_steps)
-        return StepResult(rewards, terminated, truncated, newly_caught)
+        return StepResult(rewards, terminated, truncated, newly_caught, terms)
 
     def slot_infos(self, result: StepResult) -> list[dict[str, Any]]:
         """The info dict of every agent after ``step``: ``B * N`` dicts, slot ``k * N + i`` = agent i of arena k.

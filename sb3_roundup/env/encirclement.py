@@ -125,12 +125,13 @@ def is_encircled(
     return result.reshape(batch)
 
 
-def encirclement_context(target_pos: np.ndarray, arena_size: float, capture_distance: float) -> np.ndarray:
-    """How many walls are within the capture distance of each target: 0 open, 1 edge, 2 corner."""
+def encirclement_context(target_pos: np.ndarray, arena_size: float, capture_distance: float) -> tuple[np.ndarray, np.ndarray]:
+    """For targets ``(..., 2)``: how many walls are within the capture distance (0 open, 1 edge, 2 corner)
+    and the bearing ``(...)`` that points into them (into the corner when there are two), meaningful
+    where there is any."""
     x, y = target_pos[..., 0], target_pos[..., 1]
-    return (
-        (x <= capture_distance).astype(np.int64)
-        + (arena_size - x <= capture_distance)
-        + (y <= capture_distance)
-        + (arena_size - y <= capture_distance)
-    )
+    west, east = x <= capture_distance, arena_size - x <= capture_distance
+    south, north = y <= capture_distance, arena_size - y <= capture_distance
+    count = west.astype(np.int64) + east + south + north
+    bearing = np.arctan2(north.astype(np.float64) - south, east.astype(np.float64) - west)
+    return count, bearing

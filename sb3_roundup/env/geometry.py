@@ -43,20 +43,21 @@ def wall_distances(position: np.ndarray, arena_size: float) -> np.ndarray:
     return np.stack([x, arena_size - x, y, arena_size - y], axis=-1)
 
 
-def push_out_of_obstacles(position: np.ndarray, obstacle_pos: np.ndarray, clearance: float) -> tuple[np.ndarray, np.ndarray]:
-    """Move points ``(B, K, 2)`` closer than ``clearance`` to an obstacle centre ``(B, O, 2)`` onto that circle.
+def push_out_of_discs(position: np.ndarray, centres: np.ndarray, clearance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Move points ``(B, K, 2)`` closer than ``clearance`` to a disc centre ``(B, O, 2)`` onto that circle.
 
-    This is the emergency manoeuvre of Section 4.1: a body never ends a step inside an obstacle.
+    This is the emergency manoeuvre of Section 4.1 (a body never ends a step inside an obstacle),
+    and what keeps a target from flying through a UAV. Discs are handled one after the other.
 
     :return: the corrected positions and a ``(B, K)`` mask of the points that were inside.
     """
     inside_any = np.zeros(position.shape[:-1], dtype=bool)
-    for o in range(obstacle_pos.shape[1]):  # a handful of obstacles at most
-        offset = position - obstacle_pos[:, None, o, :]
+    for o in range(centres.shape[1]):  # a handful of discs at most
+        offset = position - centres[:, None, o, :]
         dist = norm(offset)
         inside = dist < clearance
         if inside.any():
             unit = np.where(dist[..., None] > 1e-9, offset / np.maximum(dist, 1e-9)[..., None], np.array([1.0, 0.0]))
-            position = np.where(inside[..., None], obstacle_pos[:, None, o, :] + clearance * unit, position)
+            position = np.where(inside[..., None], centres[:, None, o, :] + clearance * unit, position)
             inside_any |= inside
     return position, inside_any

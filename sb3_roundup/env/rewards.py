@@ -1,18 +1,37 @@
 """The shaped roundup reward of Eq. 14-19, batched over arenas and UAVs.
 
-Every term is normalised to about [-1, 0] so no term dwarfs another, then weighted by the
-coefficients of ``RoundupConfig`` (alpha, beta, gamma, delta of Eq. 19):
+Every term lies in [-1, 0] (the success bonus aside), then is weighted by the coefficients of
+``RoundupConfig`` (alpha, beta, gamma, delta of Eq. 19).
 
-* r_d (Eq. 14), distance to the UAV's focus target (its nearest target not yet caught): 0 within
-  the capture distance c, ``-0.5 (d - c) / (D_a - c)`` out to the detection range D_a, and
-  ``-0.5 - 0.5 (d - D_a) / L`` beyond it (L: arena side). The paper's band (-1/d inside the
-  target's perception range D_t, 0 up to D_a, -d beyond) penalises the very distance its own
-  success test requires (every encircler within D_t), and is unbounded and in raw units; ours
-  keeps its outer part and pulls steadily to the capture ring.
-* r_ang (Eq. 15), ``-((psi - psi*)^2 + (phi - phi*)^2) / (2 pi)^2``: psi and phi are the angular
-  gaps, seen from the focus target, to the nearest UAV on either side among those sharing that
-  focus; psi* = 2 pi / n in the open, pi / n at an edge, pi / (2 n) in a corner, with
-  n = n_uavs // n_targets UAVs per target.
+**What the distance and angle terms score.** Each UAV works on its *focus*: the nearest target
+that the team has detected and not yet caught. The two terms are means over the M targets:
+
+* a caught target scores 0 (its job is done: the best value);
+* an uncaught target that is not the UAV's focus, detected or not, scores -1 (the worst value);
+* the focus scores what the UAV actually achieves on it, in [-1, 0].
+
+So catching a target never lowers any UAV's shaping (the caught target goes to the best value,
+and a UAV that moves its focus on to another target moves that target up from the worst value),
+and neither does detecting one. The terms use only what the team knows: positions of detected
+targets, the UAVs' own positions, the caught flags, all of which are in the joint observation
+the centralised critics see; before detection nothing pulls a UAV towards a target it cannot see.
+
+* r_d (Eq. 14) on the focus at distance d: 0 within the capture distance c,
+  ``-0.5 (d - c) / (D_a - c)`` out to the detection range D_a, and
+  ``-0.5 - 0.5 (d - D_a) / (L sqrt 2 - D_a)`` beyond (L: arena side), so -1 at the far corner.
+  The paper's band (-1/d inside the target's perception range D_t, 0 up to D_a, -d beyond)
+  penalises the very distance its own success test requires (every encircler within D_t), and is
+  unbounded and in raw units; ours keeps its outer part and pulls steadily to the capture ring.
+* r_ang (Eq. 15) on the focus: psi and phi are the angular gaps, seen from the target, to the
+  nearest UAV on either side among those sharing that focus. Each gap scores
+  ``-((gap - psi*) / max(psi*, 2 pi - psi*))^2``, in [-1, 0], and r_ang is the mean over the UAV's
+  scored gaps, with psi* = 2 pi / n in the open, pi / n at an edge, pi / (2 n) in a corner
+  (n = N // M UAVs per target). Near a wall the *wall gap*, the one gap of the group that
+  contains the direction into the wall (or into the corner), is not scored: the wall closes it.
+  Then equal spacing is the optimum in the open, the half-plane formation at an edge and the
+  quarter-plane formation in a corner, all at 0. (Scoring every gap, as Eq. 15 does, makes equal
+  360-degree spacing the team's optimum whatever psi* is, since the gaps always sum to 2 pi.)
+  A UAV with no partner on its focus, or whose only gap is the wall gap, scores -1.
 * r_ob (Eq. 16), ``-clip(1 - s / m_o, 0, 1)`` per obstacle, s the distance from the UAV's body
   to the obstacle's surface and m_o the obstacle margin: the paper's -1/d only near the obstacle.
 * r_bou (Eq. 17), exactly the paper's ``-0.5 (d_a - d) / d_a`` inside the boundary margin d_a.
@@ -29,10 +48,10 @@ from sb3_roundup.env.encirclement import encirclement_context
 from sb3_roundup.env.geometry import TWO_PI, nearest_wall_distance, norm, reduce_small
 
 
-def focus_targets(uav_pos: np.ndarray, target_pos: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each UAV's nearest active target ``(B, N)`` and the distance to it ``(B, N)``."""
+def focus_targets(uav_pos: np.ndarray, target_pos: np.ndarray, pursued: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each UAV's nearest pursued target ``(B, N)`` and the distance to it ``(B, N)`` (inf if none)."""
     dist = norm(uav_pos[:, :, None, :] - target_pos[:, None, :, :])  # (B, N, M)
-    dist = np.where(active[:, None, :], dist, np.inf)
+    dist = np.where(pursued[:, None, :], dist, np.inf)
     focus = np.zeros(dist.shape[:2], dtype=np.intp)
     best = dist[..., 0]
     for j in range(1, dist.shape[-1]):  # argmin over a short axis, as a loop (see reduce_small)
@@ -59,11 +78,49 @@ def angular_gaps(bearing: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np
     return psi, phi
 
 
+def angle_term(
+    bearing: np.ndarray, group: np.ndarray, walls_near: np.ndarray, wall_bearing: np.ndarray, per_target: int
+) -> np.ndarray:
+    """r_ang ``(B, N)`` in [-1, 0] of UAVs at ``bearing`` from their focus, in groups sharing a focus.
+
+    :param walls_near: ``(B, N)`` walls near each UAV's focus (0 open, 1 edge, 2 corner).
+    :param wall_bearing: ``(B, N)`` bearing from the focus into its walls, used where ``walls_near > 0``.
+    :param per_target: n, the UAVs meant to encircle one target.
+    """
+    psi, phi = angular_gaps(bearing, group)
+    optimum = TWO_PI / per_target / np.where(walls_near >= 2, 4.0, np.where(walls_near == 1, 2.0, 1.0))
+    scale = np.maximum(optimum, TWO_PI - optimum)
+    # The wall gap: the counter-clockwise gap from this UAV, or the clockwise one, contains the wall bearing.
+    near_wall = walls_near > 0
+    score_psi = ~(near_wall & (np.mod(wall_bearing - bearing, TWO_PI) < psi))
+    score_phi = ~(near_wall & (np.mod(bearing - wall_bearing, TWO_PI) < phi))
+    errors = score_psi * ((psi - optimum) / scale) ** 2 + score_phi * ((phi - optimum) / scale) ** 2
+    scored = score_psi.astype(np.int64) + score_phi
+    lone = psi >= TWO_PI  # no partner on this focus
+    return np.where(lone | (scored == 0), -1.0, -errors / np.maximum(scored, 1))
+
+
+def distance_term(dist: np.ndarray, cfg: RoundupConfig) -> np.ndarray:
+    """r_d ``(...)`` in [-1, 0] of UAVs at distance ``dist`` from their focus."""
+    band = max(cfg.detection_range - cfg.capture_distance, 1e-9)
+    far = max(cfg.arena_size * np.sqrt(2.0) - cfg.detection_range, 1e-9)
+    return np.where(
+        dist <= cfg.capture_distance,
+        0.0,
+        np.where(
+            dist <= cfg.detection_range,
+            -0.5 * (dist - cfg.capture_distance) / band,
+            np.maximum(-0.5 - 0.5 * (dist - cfg.detection_range) / far, -1.0),
+        ),
+    )
+
+
 def compute_rewards(
     uav_pos: np.ndarray,
     target_pos: np.ndarray,
     obstacle_pos: np.ndarray,
     active: np.ndarray,
+    known: np.ndarray,
     newly_caught: np.ndarray,
     collided: np.ndarray,
     cfg: RoundupConfig,
@@ -71,34 +128,27 @@ def compute_rewards(
     """Per-UAV rewards ``(B, N)`` and the unweighted terms that make them up.
 
     :param active: ``(B, M)`` targets not caught before this step (those the UAVs pursue).
+    :param known: ``(B, M)`` targets the team has detected.
     :param newly_caught: ``(B, M)`` targets rounded up on this step.
     :param collided: ``(B, N)`` UAVs that touched an obstacle or another UAV on this step.
     """
     n_arenas, n_uavs = uav_pos.shape[:2]
-    any_active = active.any(axis=1, keepdims=True)
-    focus, dist = focus_targets(uav_pos, target_pos, active)
-    dist = np.where(any_active, dist, cfg.detection_range)
-
-    band = max(cfg.detection_range - cfg.capture_distance, 1e-9)
-    r_d = np.where(
-        dist <= cfg.capture_distance,
-        0.0,
-        np.where(
-            dist <= cfg.detection_range,
-            -0.5 * (dist - cfg.capture_distance) / band,
-            -0.5 - 0.5 * (dist - cfg.detection_range) / cfg.arena_size,
-        ),
-    )
-
+    n_targets = target_pos.shape[1]
+    pursued = active & known
+    focus, dist = focus_targets(uav_pos, target_pos, pursued)
+    has_focus = np.isfinite(dist)
     focus_pos = target_pos[np.arange(n_arenas)[:, None], focus]  # (B, N, 2)
     to_uav = uav_pos - focus_pos
     bearing = np.arctan2(to_uav[..., 1], to_uav[..., 0])
-    psi, phi = angular_gaps(bearing, focus[:, :, None] == focus[:, None, :])
-    per_target = max(1, cfg.n_uavs // cfg.n_targets)
-    walls_near = encirclement_context(focus_pos, cfg.arena_size, cfg.capture_distance)
-    optimum = TWO_PI / per_target / np.where(walls_near >= 2, 4.0, np.where(walls_near == 1, 2.0, 1.0))
-    r_ang = -((psi - optimum) ** 2 + (phi - optimum) ** 2) / TWO_PI**2
-    r_ang = np.where(any_active, r_ang, 0.0)
+    group = (focus[:, :, None] == focus[:, None, :]) & has_focus[:, None, :]
+    walls_near, wall_bearing = encirclement_context(focus_pos, cfg.arena_size, cfg.capture_distance)
+    per_target = max(1, n_uavs // n_targets)
+    focus_d = distance_term(np.where(has_focus, dist, 0.0), cfg)
+    focus_ang = angle_term(bearing, group, walls_near, wall_bearing, per_target)
+    # Mean over targets: caught 0, uncaught but not the focus -1, the focus what the UAV achieves.
+    others = active.sum(axis=1, keepdims=True) - has_focus
+    r_d = (np.where(has_focus, focus_d, 0.0) - others) / n_targets
+    r_ang = (np.where(has_focus, focus_ang, 0.0) - others) / n_targets
 
     if obstacle_pos.shape[1]:
         surface = norm(uav_pos[:, :, None, :] - obstacle_pos[:, None, :, :])

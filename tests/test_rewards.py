@@ -1,0 +1,134 @@
+"""The shaped reward (rewards.py): hand-built formations, bounds, monotonicity in catches and
+detections, and what scripted episodes earn around a catch."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sb3_roundup.env.config import make_config
+from sb3_roundup.env.core import RoundupCore
+from sb3_roundup.env.rewards import compute_rewards, focus_targets
+from sb3_roundup.env.scripted import ScriptedController
+
+CFG = make_config("roundup-3v1")
+RING = 200.0  # UAVs inside the capture distance (250 m)
+
+
+def shaping(cfg, uavs, targets, active=None, known=None):
+    """Unweighted (distance, angle) terms ``(N,)`` of one arena."""
+    uavs, targets = np.asarray(uavs, float)[None], np.asarray(targets, float)[None]
+    m = targets.shape[1]
+    active = np.ones((1, m), bool) if active is None else np.asarray(active, bool)[None]
+    known = np.ones((1, m), bool) if known is None else np.asarray(known, bool)[None]
+    _, terms = compute_rewards(
+        uavs, targets, np.zeros((1, 0, 2)), active, known, np.zeros((1, m), bool), np.zeros(uavs.shape[:2], bool), cfg
+    )
+    return terms["distance"][0], terms["angle"][0]
+
+
+def around(centre, degrees, radius=RING):
+    rad = np.radians(degrees)
+    return np.asarray(centre) + radius * np.stack([np.cos(rad), np.sin(rad)], axis=-1)
+
+
+# Targets in the open, at the west edge and in the south-west corner; the formation the paper
+# intends at each (psi* = 2 pi / 3, pi / 3, pi / 6), facing away from the walls.
+PLACES = {"open": (1250.0, 1250.0), "edge": (240.0, 1250.0), "corner": (240.0, 240.0)}
+FORMATIONS = {"open": [0, 120, 240], "edge": [-60, 0, 60], "corner": [15, 45, 75]}
+
+
+@pytest.mark.parametrize("place", sorted(PLACES))
+def test_each_place_has_its_own_formation_as_the_optimum(place):
+    team = {f: shaping(CFG, around(PLACES[place], FORMATIONS[f]), [PLACES[place]])[1].sum() for f in FORMATIONS}
+    assert team[place] == pytest.approx(0.0)  # the intended formation is perfect there...
+    for other, score in team.items():
+        if other != place:
+            assert score < team[place] - 0.01, (place, team)  # ...and strictly better than the others
+
+
+def test_a_wall_never_costs_angle_reward_compared_with_the_open():
+    # Eq. 15 as printed: equal spacing scores better at an edge than the half-plane formation does.
+    for place in ("edge", "corner"):
+        best_here = shaping(CFG, around(PLACES[place], FORMATIONS[place]), [PLACES[place]])[1].sum()
+        best_open = shaping(CFG, around(PLACES["open"], FORMATIONS["open"]), [PLACES["open"]])[1].sum()
+        assert best_here == pytest.approx(best_open)
+
+
+@pytest.mark.parametrize("place", sorted(PLACES))
+def test_a_lone_uav_on_its_target_scores_the_bound(place):
+    cfg = make_config("roundup-6v2")
+    centre = np.asarray(PLACES[place])
+    far_target = (3500.0, 3500.0)
+    # UAV 0 alone near the first target; the others all focus on the second one.
+    uavs = np.vstack([around(centre, [30]), around(far_target, [0, 60, 120, 180, 240])])
+    distance, angle = shaping(cfg, uavs, [centre, far_target])
+    # Mean over the two targets: the focus' -1 (no partner), the other target's -1 (not its focus).
+    assert angle[0] == pytest.approx(-1.0)
+    assert distance[0] == pytest.approx(-0.5)  # inside the capture ring (0) and the other target (-1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    scenario=st.sampled_from(["roundup-3v1", "roundup-4v1", "roundup-6v2", "roundup-8v2"]),
+)
+def test_terms_are_bounded_and_catching_or_detecting_never_lowers_them(seed, scenario):
+    """Catching a target never lowers anyone's distance term nor its catchers' angle term; detecting one
+    never lowers anyone's distance term. (Others' angle terms may move: their group changes.)"""
+    cfg = make_config(scenario)
+    rng = np.random.default_rng(seed)
+    n, m, L = cfg.n_uavs, cfg.n_targets, cfg.arena_size
+    targets = rng.uniform(0, L, (m, 2))
+    # Some UAVs crowd the targets, so that groups, lone UAVs and walls all come up.
+    crowd = targets[rng.integers(m, size=n)] + rng.normal(0, 200, (n, 2))
+    uavs = np.clip(np.where(rng.random((n, 1)) < 0.5, crowd, rng.uniform(0, L, (n, 2))), 0, L)
+    active, known = rng.random(m) < 0.8, rng.random(m) < 0.7
+    distance, angle = shaping(cfg, uavs, targets, active, known)
+    for term in (distance, angle):
+        assert ((term >= -1.0 - 1e-12) & (term <= 0.0)).all()
+    focus, reach = focus_targets(uavs[None], targets[None], (active & known)[None])
+    for j in range(m):
+        if active[j] and known[j]:
+            catchers = (focus[0] == j) & np.isfinite(reach[0])
+            after = shaping(cfg, uavs, targets, active & (np.arange(m) != j), known)
+            assert (after[0] >= distance - 1e-12).all()
+            assert (after[1][catchers] >= angle[catchers] - 1e-12).all()
+        if not known[j]:
+            after = shaping(cfg, uavs, targets, active, known | (np.arange(m) == j))
+            assert (after[0] >= distance - 1e-12).all()
+
+
+def test_the_shaping_ignores_where_an_undetected_target_is():
+    uavs = [[300.0, 300.0], [600.0, 300.0], [300.0, 600.0]]
+    here = shaping(CFG, uavs, [[2000.0, 2000.0]], known=[False])
+    there = shaping(CFG, uavs, [[700.0, 700.0]], known=[False])
+    for a, b in zip(here, there, strict=True):
+        np.testing.assert_array_equal(a, b)
+        assert (a == -1.0).all()  # an undetected target counts as not begun
+
+
+@pytest.mark.parametrize("scenario", ["roundup-6v2", "roundup-8v2"])
+def test_scripted_catchers_earn_no_less_shaping_after_the_first_catch(scenario):
+    """The review's measurement: per-UAV shaping over the 10 steps before the first catch and after it
+    (the old reward fell from -0.24 to -0.48 a step on roundup-6v2)."""
+    cfg = make_config(scenario)
+    arenas = 40
+    core = RoundupCore(cfg, arenas)
+    core.reset_arenas(range(arenas), seeds=list(range(arenas)))
+    controller = ScriptedController(cfg)
+    trace, first_catch, end = [], np.full(arenas, -1), np.full(arenas, cfg.max_steps)
+    for step in range(cfg.max_steps):
+        result = core.step(controller(core.observations()))
+        trace.append(cfg.reward_distance * result.reward_terms["distance"] + cfg.reward_angle * result.reward_terms["angle"])
+        first_catch = np.where((first_catch < 0) & result.newly_caught.any(axis=1), step, first_catch)
+        end = np.where((end == cfg.max_steps) & (result.terminated | result.truncated), step, end)
+    trace = np.stack(trace, axis=1)  # (B, T, N); an arena's steps after its end are ignored below
+    windows = [
+        (trace[k, t - 10 : t].mean(), trace[k, t + 1 : t + 11].mean())
+        for k, t in enumerate(first_catch)
+        if t >= 10 and t + 10 < end[k]
+    ]
+    assert len(windows) >= 10  # enough episodes catch one target and go on for 10 steps
+    before, after = np.mean(windows, axis=0)
+    assert after >= before, (before, after)
