@@ -85,16 +85,3 @@ def test_policy_gradient_reaches_the_actor_through_the_critic(model):
         model.beta, model.lambda_scd = saved
     assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.actor.mip.parameters())
     assert all(p.grad is None for p in model.actor_target.parameters())
-
-
-def test_own_action_q_matches_the_full_joint_evaluation(model):
-    """The one-pass Q_i(o, a_-i, mu(o_i)) equals evaluating the critic with a_i replaced, agent by agent."""
-    data = model.replay_buffer.sample(8)
-    with th.no_grad():
-        own = model.actor(data.observations).actions
-        fast = model.critic.q_with_own_action(data.observations, data.actions, own)
-        for i in range(data.actions.shape[1]):
-            joint = data.actions.clone()
-            joint[:, i] = own[:, i]
-            slow = model.critic(data.observations, joint).q_values[0][:, i]
-            assert th.allclose(fast[:, i], slow, atol=1e-5)

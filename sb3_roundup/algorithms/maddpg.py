@@ -17,8 +17,10 @@ class MADDPG(CentralisedOffPolicyAlgorithm):
     NeurIPS 2017, https://arxiv.org/abs/1706.02275 (Eq. 3-5 of Wei & Wei, Drones 2024).
     Original implementation: https://github.com/openai/maddpg
 
-    One MLP actor mu(o_i) serves every agent; one MLP critic Q(o_1..o_N, a_1..a_N, one_hot(i))
-    serves every agent i; the replay buffer stores and samples whole arenas. The defaults add
+    One MLP actor mu(o_i) serves every agent; one MLP critic Q_i(o_i, a_i, o_others, a_others),
+    agent-centred (agent i's own observation and action first, the others nearest first), serves
+    every agent i, as each agent's own critic does in the original; the replay buffer stores and
+    samples whole arenas. The defaults add
     TD3's twin critics, target smoothing and delayed actor updates, as GCMSA's do, so the two are
     compared on the same footing; ``n_critics=1`` (in ``policy_kwargs``), ``target_policy_noise=0``
     and ``policy_delay=1`` give the original algorithm.

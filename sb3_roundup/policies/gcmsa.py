@@ -93,56 +93,26 @@ class GCMSAActor(nn.Module):
         return ActorOutput(self.mip(features), self.cognition(features), attention_entropy(weights))
 
 
-class GCMSACritic(nn.Module):
-    """Per-agent centralised Q_i(o, a) with attention over the other agents and over the targets,
-    ``n_critics`` Q heads on shared features, the global goal cognition p(g | o, a), and the
-    optional decoder of the agent's target tokens from a sample of it."""
+class CriticTrunk(nn.Module):
+    """The critic's features (Eq. 23): each agent's (o_k, a_k) encoded, agent i's encoding attending over
+    the other agents' encodings (as in MAAC) and over its target embeddings."""
 
-    def __init__(
-        self,
-        layout: ObservationLayout,
-        n_agents: int,
-        action_dim: int,
-        embed_dim: int,
-        n_heads: int,
-        hidden: list[int],
-        latent_dim: int,
-        n_critics: int,
-        decoder: bool,
-    ) -> None:
+    def __init__(self, layout: ObservationLayout, n_agents: int, action_dim: int, embed_dim: int, n_heads: int, hidden: int):
         super().__init__()
         self.layout = layout
         # Two layers: with one, every unit is monotone in the action and Q_i can hardly peak inside [-1, 1].
-        self.agent_encoder = nn.Sequential(mlp(layout.size + action_dim, hidden[-1:], embed_dim), nn.ReLU())
+        self.agent_encoder = nn.Sequential(mlp(layout.size + action_dim, [hidden], embed_dim), nn.ReLU())
         self.target_encoder = nn.Sequential(nn.Linear(layout.targets.width, embed_dim), nn.ReLU())
         self.agent_attention = SoftAttention(embed_dim, embed_dim, embed_dim, n_heads)
         self.target_attention = SoftAttention(embed_dim, embed_dim, embed_dim, n_heads)
-        self.q_heads = nn.ModuleList(mlp(3 * embed_dim + action_dim, hidden, 1) for _ in range(n_critics))
-        self.cognition = GaussianHead(3 * embed_dim, latent_dim, hidden[-1] if hidden else embed_dim)
-        target_size = layout.targets.count * layout.targets.width
-        self.decoder = mlp(latent_dim, hidden[-1:], target_size) if decoder else None
         self.known_column = layout.field_index("targets", "known")
         self.register_buffer("others_bias", th.eye(n_agents) * -1e9, persistent=False)  # agent i attends over k != i
 
-    def forward(self, obs: th.Tensor, actions: th.Tensor, extras: bool = True) -> CriticOutput:
-        """Q values, and with ``extras`` the global cognition and attention entropy (targets skip them)."""
-        agents = self.agent_encoder(th.cat([obs, actions], dim=-1))  # (B, N, d)
-        features, entropy = self._features(obs, agents, agents, extras)
-        q_values = [q(th.cat([features, actions], dim=-1)) for q in self.q_heads]
-        return CriticOutput(q_values, self.cognition(features), entropy) if extras else CriticOutput(q_values)
+    def encode(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """Each agent's (o_k, a_k) encoding ``(B, N, d)``."""
+        return self.agent_encoder(th.cat([obs, actions], dim=-1))
 
-    def q_with_own_action(self, obs: th.Tensor, buffer_actions: th.Tensor, own_actions: th.Tensor) -> th.Tensor:
-        """Q_i(o, a_1..mu(o_i)..a_N) for every agent i, ``(B, N, 1)``, first head (the MADDPG gradient, Eq. 31).
-
-        Replacing a_i only changes agent i's own encoding, so agent i queries with its encoding under
-        mu(o_i) while attending over the others' encodings under their stored actions: one pass
-        instead of N.
-        """
-        stored = self.agent_encoder(th.cat([obs, buffer_actions], dim=-1))
-        own = self.agent_encoder(th.cat([obs, own_actions], dim=-1))
-        return self.q_heads[0](th.cat([self._features(obs, own, stored, entropy=False)[0], own_actions], dim=-1))
-
-    def _features(
+    def forward(
         self, obs: th.Tensor, queries: th.Tensor, peers: th.Tensor, entropy: bool
     ) -> tuple[th.Tensor, th.Tensor | None]:
         """``[e_i, context over the other agents, context over the targets]`` ``(B, N, 3d)`` and the mean
@@ -157,6 +127,59 @@ class GCMSACritic(nn.Module):
             return features, None
         return features, 0.5 * (attention_entropy(agent_weights) + attention_entropy(target_weights))
 
+
+class GCMSACritic(nn.Module):
+    """Per-agent centralised Q_i(o, a) with attention over the other agents and over the targets,
+    ``n_critics`` Q heads on one shared trunk or each on its own, the global goal cognition
+    p(g | o, a) on the first trunk's features, and the optional decoder of the agent's target
+    tokens from a sample of it."""
+
+    def __init__(
+        self,
+        layout: ObservationLayout,
+        n_agents: int,
+        action_dim: int,
+        embed_dim: int,
+        n_heads: int,
+        hidden: list[int],
+        latent_dim: int,
+        n_critics: int,
+        decoder: bool,
+        share_trunk: bool = True,
+    ) -> None:
+        super().__init__()
+        width = hidden[-1] if hidden else embed_dim
+        n_trunks = 1 if share_trunk else n_critics
+        self.trunks = nn.ModuleList(
+            CriticTrunk(layout, n_agents, action_dim, embed_dim, n_heads, width) for _ in range(n_trunks)
+        )
+        self.q_heads = nn.ModuleList(mlp(3 * embed_dim + action_dim, hidden, 1) for _ in range(n_critics))
+        self.cognition = GaussianHead(3 * embed_dim, latent_dim, width)
+        target_size = layout.targets.count * layout.targets.width
+        self.decoder = mlp(latent_dim, hidden[-1:], target_size) if decoder else None
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor, extras: bool = True) -> CriticOutput:
+        """Q values, and with ``extras`` the global cognition and attention entropy (targets skip them)."""
+        features, entropy = [], None
+        for k, trunk in enumerate(self.trunks):
+            agents = trunk.encode(obs, actions)  # (B, N, d)
+            trunk_features, trunk_entropy = trunk(obs, agents, agents, extras and k == 0)
+            features.append(trunk_features)
+            entropy = trunk_entropy if k == 0 else entropy
+        q_values = [q(th.cat([features[k % len(features)], actions], dim=-1)) for k, q in enumerate(self.q_heads)]
+        return CriticOutput(q_values, self.cognition(features[0]), entropy) if extras else CriticOutput(q_values)
+
+    def q_with_own_action(self, obs: th.Tensor, buffer_actions: th.Tensor, own_actions: th.Tensor) -> th.Tensor:
+        """Q_i(o, a_1..mu(o_i)..a_N) for every agent i, ``(B, N, 1)``, first head (the MADDPG gradient, Eq. 31).
+
+        Replacing a_i only changes agent i's own encoding, so agent i queries with its encoding under
+        mu(o_i) while attending over the others' encodings under their stored actions: one pass
+        instead of N.
+        """
+        trunk = self.trunks[0]
+        stored, own = trunk.encode(obs, buffer_actions), trunk.encode(obs, own_actions)
+        return self.q_heads[0](th.cat([trunk(obs, own, stored, entropy=False)[0], own_actions], dim=-1))
+
     def decode_targets(self, latent: th.Tensor) -> th.Tensor:
         """The decoder's reconstruction ``(..., M * 7)`` of the agent's target tokens from a latent sample."""
         assert self.decoder is not None, "this critic was built with decoder=False"
@@ -166,28 +189,34 @@ class GCMSACritic(nn.Module):
 class GCMSAPolicy(CentralisedPolicy):
     """The GCMSA actor (OBI, MSA, MIP) and centralised attention critic, with goal cognitions.
 
-    :param embed_dim: size of the entity embeddings and attention values (Eq. 20-21).
+    :param embed_dim: size of the entity embeddings and attention values (Eq. 20-21). Default 64
+        (with ``net_arch=[128]``: 0.88 mean success on the easy setting over 4 seeds, against 0.57 at
+        32 / [64]; docs/algorithms.md).
     :param n_heads: K, attention heads (Eq. 21).
-    :param net_arch: hidden layers of the MIP head, the Q heads and the cognition heads.
+    :param net_arch: hidden layers of the MIP head, the Q heads and the cognition heads (default [128]).
     :param latent_dim: size of the latent goal g (Eq. 25-30).
     :param cognition_decoder: build the decoder that reads the target tokens back from the global
         cognition (DESIGN.md: what keeps the latent from collapsing).
+    :param share_critic_trunk: the ``n_critics`` Q heads share one encoder and attention trunk (True),
+        or each has its own, as independent critics (False).
     :param kwargs: see :class:`~sb3_roundup.policies.base.CentralisedPolicy`.
     """
 
     def __init__(
         self,
         *args: Any,
-        embed_dim: int = 32,
+        embed_dim: int = 64,
         n_heads: int = 4,
         net_arch: list[int] | None = None,
         latent_dim: int = 8,
         cognition_decoder: bool = False,
+        share_critic_trunk: bool = True,
         **kwargs: Any,
     ) -> None:
         self.embed_dim, self.n_heads, self.latent_dim = embed_dim, n_heads, latent_dim
-        self.net_arch = [64] if net_arch is None else list(net_arch)
+        self.net_arch = [128] if net_arch is None else list(net_arch)
         self.cognition_decoder = cognition_decoder
+        self.share_critic_trunk = share_critic_trunk
         super().__init__(*args, **kwargs)
 
     def make_actor(self) -> nn.Module:
@@ -204,6 +233,7 @@ class GCMSAPolicy(CentralisedPolicy):
             self.latent_dim,
             self.n_critics,
             self.cognition_decoder,
+            self.share_critic_trunk,
         )
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
@@ -214,6 +244,7 @@ class GCMSAPolicy(CentralisedPolicy):
             "net_arch": self.net_arch,
             "latent_dim": self.latent_dim,
             "cognition_decoder": self.cognition_decoder,
+            "share_critic_trunk": self.share_critic_trunk,
         }
 
 
