@@ -16,9 +16,7 @@ Subclasses add loss terms through :meth:`_extra_critic_loss` and :meth:`_extra_a
 from __future__ import annotations
 
 import io
-import os
 import pathlib
-import tempfile
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -36,6 +34,7 @@ from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor, is_vecenv_wrapped
 
 from sb3_roundup.algorithms.joint_buffer import JointReplayBuffer, JointReplayBufferSamples
+from sb3_roundup.atomic import atomic_file
 from sb3_roundup.env.observation import ObservationLayout
 from sb3_roundup.policies.base import ActorOutput, CentralisedPolicy, CriticOutput
 
@@ -54,27 +53,6 @@ def frozen(module: th.nn.Module) -> Iterator[None]:
         yield
     finally:
         module.requires_grad_(True)
-
-
-@contextmanager
-def atomic_file(path: str | pathlib.Path, default_suffix: str) -> Iterator[Any]:
-    """A binary file object whose content replaces ``path`` in one rename when the block succeeds.
-
-    As SB3 does, ``.default_suffix`` is appended to a path that has no suffix. On an error the
-    temporary file is removed and whatever stood at ``path`` is left as it was.
-    """
-    final = pathlib.Path(path)
-    if final.suffix == "":
-        final = final.with_name(f"{final.name}.{default_suffix}")
-    final.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=final.parent, prefix=f".{final.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as file:
-            yield file
-        os.replace(tmp, final)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def arena_structure(env: VecEnv) -> tuple[int, ObservationLayout]:

@@ -8,8 +8,6 @@ drawn in grey. A *trail* is the list of ``RoundupCore.snapshot()`` dicts of an e
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -18,6 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
+from sb3_roundup.atomic import atomic_path
 from sb3_roundup.env.config import RoundupConfig
 
 Trail = Sequence[dict[str, np.ndarray]]
@@ -74,29 +73,16 @@ def frame(
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
-def _atomic_target(path: str | Path) -> tuple[Path, str]:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
-    return path, tmp
-
-
 def save_trajectory_plot(
     path: str | Path, config: RoundupConfig, obstacle_pos: np.ndarray, trail: Trail, title: str | None = None
 ) -> Path:
     """Write the whole episode's trajectories as a PNG (atomically: a partial file never appears)."""
-    path, tmp = _atomic_target(path)
     fig = Figure(figsize=(6, 6), dpi=120)
     FigureCanvasAgg(fig)
     _draw(fig, config, obstacle_pos, trail, title)
-    try:
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-    return path
+    return Path(path)
 
 
 def save_animation(
@@ -105,19 +91,14 @@ def save_animation(
     """Write the episode as an animated GIF, one frame per ``every`` steps (atomically)."""
     import imageio.v2 as imageio
 
-    path, tmp = _atomic_target(path)
     indices = list(range(0, len(trail), every))
     if indices[-1] != len(trail) - 1:
         indices.append(len(trail) - 1)
     frames = [frame(config, obstacle_pos, trail[: t + 1], size_px=400) for t in indices]
     frames += [frames[-1]] * fps  # hold the last frame a second
-    try:
+    with atomic_path(path) as tmp:
         imageio.mimsave(tmp, frames, format="GIF", duration=1000 / fps, loop=0)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-    return path
+    return Path(path)
 
 
 _window = None
