@@ -1,4 +1,4 @@
-"""The ``sb3-roundup`` command line: ``list``, ``enjoy`` and ``evaluate`` (``train`` and friends come later).
+"""The ``sb3-roundup`` command line: ``list``, ``enjoy``, ``evaluate``, ``train``, ``compare`` and ``plot``.
 
 Each sub-command is one function ``cmd_<name>(args)`` registered in :func:`build_parser`, so new
 sub-commands plug in without touching the others.
@@ -27,6 +27,20 @@ def _controller(name: str, config: RoundupConfig, seed: int) -> JointPolicy:
     if name == "random":
         return random_policy(seed)
     raise SystemExit(f"error: unknown controller {name!r}; allowed: {list(BUILTIN_CONTROLLERS)}")
+
+
+def _policy(args: argparse.Namespace, scenario: str, config: RoundupConfig) -> JointPolicy:
+    """The joint policy ``args.algo`` names: a built-in controller, or a trained model (shipped by
+    default, or picked from a log folder with ``--folder``, ``--exp-id``, ``--load-best``,
+    ``--load-checkpoint``)."""
+    if args.algo in BUILTIN_CONTROLLERS:
+        return _controller(args.algo, config, args.seed)
+    from sb3_roundup.evaluation import model_policy
+    from sb3_roundup.zoo.models import find_model, load_for_scenario
+
+    path = find_model(args.algo, scenario, args.folder, args.exp_id, args.load_best, args.load_checkpoint)
+    print(f"{args.algo}: {path}", file=sys.stderr)
+    return model_policy(load_for_scenario(args.algo, path, scenario, _env_kwargs(args)))
 
 
 def _env_kwargs(args: argparse.Namespace) -> dict:
@@ -59,6 +73,16 @@ def cmd_list(args: argparse.Namespace) -> None:
             if k in ("detection_range", "perception_range", "capture_distance", "uav_speed", "target_speed", "dt")
         )
         print(f"shared: {shared} (metres, seconds); `sb3-roundup list -v` prints every field")
+    from sb3_roundup.zoo.algos import ALGOS
+    from sb3_roundup.zoo.shipped import shipped_evaluation, shipped_models
+
+    print(f"algorithms: {', '.join(sorted(ALGOS))}; controllers: {', '.join(BUILTIN_CONTROLLERS)}")
+    models = shipped_models()
+    print("shipped models:" + ("" if models else " none"))
+    for algo, env_id in models:
+        evaluation = shipped_evaluation(algo, env_id) or {}
+        score = f"success {evaluation['success_rate']:.2f}" if "success_rate" in evaluation else "not evaluated"
+        print(f"    {algo} on {env_id}: {score}")
 
 
 def cmd_enjoy(args: argparse.Namespace) -> None:
@@ -66,7 +90,7 @@ def cmd_enjoy(args: argparse.Namespace) -> None:
     _check_new_file(args.gif, args.overwrite)
     _check_new_file(args.png, args.overwrite)
     config = make_config(args.env, **_env_kwargs(args))
-    episode = record_episode(config, _controller(args.algo, config, args.seed), seed=args.seed)
+    episode = record_episode(config, _policy(args, args.env, config), seed=args.seed)
     outcome = "success" if episode.success else "failure"
     print(f"{args.algo} on {args.env} (seed {args.seed}): {outcome} after {episode.length} steps, ", end="")
     print(f"team episode reward {episode.team_reward:.2f}")
@@ -83,16 +107,88 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     """Success rate and team reward of a controller over many seeded episodes."""
     if args.n_episodes < 1:
         raise ValueError(f"--n-episodes={args.n_episodes} is invalid: must be >= 1")
+    results = []
     for scenario in args.env:
         config = make_config(scenario, **_env_kwargs(args))
-        stats = run_episodes(config, _controller(args.algo, config, args.seed), args.n_episodes, seed=args.seed)
-        s = stats.summary()
-        lo, hi = s["success_ci95"]
-        print(
-            f"{args.algo} {scenario}: success {s['success_rate']:.2f} (95% CI {lo:.2f}-{hi:.2f}) "
-            f"over {s['episodes']} episodes, team reward {s['mean_team_reward']:.1f} +- {s['std_team_reward']:.1f}, "
-            f"length {s['mean_length']:.0f}"
+        stats = run_episodes(config, _policy(args, scenario, config), args.n_episodes, seed=args.seed)
+        s = {"algo": args.algo, "env": scenario, "seed": args.seed, **stats.summary()}
+        results.append(s)
+        if not args.json:
+            lo, hi = s["success_ci95"]
+            print(
+                f"{args.algo} {scenario}: success {s['success_rate']:.2f} (95% CI {lo:.2f}-{hi:.2f}) "
+                f"over {s['episodes']} episodes, team reward {s['mean_team_reward']:.1f} +- {s['std_team_reward']:.1f}, "
+                f"length {s['mean_length']:.0f}"
+            )
+    if args.json:
+        print(json.dumps(results if len(results) > 1 else results[0], indent=2))
+
+
+def cmd_train(args: argparse.Namespace) -> None:
+    """Train an algorithm on a scenario into a new run folder, or ``--resume`` a run in place."""
+    from sb3_roundup.zoo.hyperparams import parse_overrides
+    from sb3_roundup.zoo.train import TrainArgs, resume, train
+
+    if args.resume:
+        resume(args.resume, algo=args.algo, env_id=args.env)
+        return
+    train(
+        TrainArgs(
+            algo=args.algo,
+            env=args.env,
+            n_timesteps=args.n_timesteps,
+            seed=args.seed,
+            log_folder=args.log_folder,
+            hyperparams=parse_overrides(args.hyperparams),
+            env_kwargs=_env_kwargs(args),
+            hyperparams_folder=args.conf_folder,
+            eval_freq=args.eval_freq,
+            eval_episodes=args.eval_episodes,
+            n_eval_envs=args.n_eval_envs,
+            save_freq=args.save_freq,
+            save_replay_buffer=args.save_replay_buffer,
+            trained_agent=args.trained_agent,
+            tensorboard_log=args.tensorboard_log,
+            progress=args.progress,
+            device=args.device,
+            torch_threads=args.torch_threads,
+            verbose=args.verbose,
+            uuid=args.uuid,
         )
+    )
+
+
+def cmd_compare(args: argparse.Namespace) -> None:
+    """Train what is missing, evaluate every seed on the same held-out episodes, write the table and figures."""
+    from sb3_roundup.zoo.compare import compare
+
+    compare(args.algos, args.env, args.seeds, args.n_timesteps, args.log_folder, args.n_episodes, args.eval_freq)
+
+
+def cmd_plot(args: argparse.Namespace) -> None:
+    """Learning curves (success and team reward over training) of any runs."""
+    from sb3_roundup.zoo.compare import plot_paths, plot_runs
+
+    for path in plot_paths(args.output):
+        _check_new_file(str(path), args.overwrite)
+    success, reward = plot_runs(args.runs, args.output)
+    print(f"wrote {success} and {reward}")
+
+
+def cmd_export(args: argparse.Namespace) -> None:
+    """Write the decentralised actor of a trained model as ONNX (the shipped model by default)."""
+    from sb3_roundup.zoo.algos import ALGOS
+    from sb3_roundup.zoo.export import export_onnx
+    from sb3_roundup.zoo.models import find_model, load_for_scenario
+
+    if args.algo in BUILTIN_CONTROLLERS:
+        raise ValueError(f"{args.algo} is a built-in controller with no network to export; export one of {sorted(ALGOS)}")
+    _check_new_file(args.onnx, args.overwrite)
+    path = find_model(args.algo, args.env, args.folder, args.exp_id, args.load_best, args.load_checkpoint)
+    env_kwargs = _env_kwargs(args)
+    model = load_for_scenario(args.algo, path, args.env, env_kwargs)
+    written = export_onnx(model, args.onnx, args.opset, scenario=args.env, env_kwargs=env_kwargs or None)
+    print(f"wrote {written}: the {args.algo} actor of {path}, one UAV's observation in, its heading rate out")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -104,8 +200,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="print every configuration field")
     commands["list"] = cmd_list
 
+    from sb3_roundup.zoo.algos import ALGOS
+
+    def add_model_choice(p: argparse.ArgumentParser) -> None:
+        p.add_argument("algo", choices=[*BUILTIN_CONTROLLERS, *sorted(ALGOS)], help="controller or trained algorithm")
+        p.add_argument("--folder", help="a log folder of `train` (default: the shipped model)")
+        p.add_argument("--exp-id", type=int, default=0, help="run number N of ENV_N in the log folder (default: the newest)")
+        p.add_argument("--load-best", action="store_true", help="the run's best_model.zip instead of its final model")
+        p.add_argument("--load-checkpoint", type=int, metavar="STEP", help="the run's checkpoint at STEP agent-steps")
+
     p = sub.add_parser("enjoy", help="run one episode and render it")
-    p.add_argument("algo", choices=BUILTIN_CONTROLLERS, help="controller to run")
+    add_model_choice(p)
     p.add_argument("--env", default="roundup-3v1", choices=sorted(SCENARIOS), help="scenario")
     p.add_argument("--seed", type=int, default=0, help="episode seed")
     p.add_argument("--gif", help="write the episode as an animated GIF here")
@@ -116,12 +221,69 @@ def build_parser() -> argparse.ArgumentParser:
     commands["enjoy"] = cmd_enjoy
 
     p = sub.add_parser("evaluate", help="success rate over many episodes")
-    p.add_argument("algo", choices=BUILTIN_CONTROLLERS, help="controller to evaluate")
+    add_model_choice(p)
     p.add_argument("--env", nargs="+", default=["roundup-3v1"], choices=sorted(SCENARIOS), help="scenario(s)")
     p.add_argument("-n", "--n-episodes", type=int, default=100, help="episodes per scenario (default 100)")
     p.add_argument("--seed", type=int, default=0, help="episode k is seeded with seed + k")
     p.add_argument("--env-kwargs", help="RoundupConfig overrides as JSON")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
     commands["evaluate"] = cmd_evaluate
+
+    p = sub.add_parser("train", help="train an algorithm (rl-baselines3-zoo flags); --resume continues a run")
+    p.add_argument("algo", choices=sorted(ALGOS), help="algorithm")
+    p.add_argument("--env", default="roundup-3v1", choices=sorted(SCENARIOS), help="scenario")
+    p.add_argument("-n", "--n-timesteps", type=int, help="agent-steps to train (default: the hyperparameter file's)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the model and of the training arenas")
+    p.add_argument("-f", "--log-folder", default="logs", help="runs go to LOG_FOLDER/ALGO/ENV_N (default logs)")
+    p.add_argument("-params", "--hyperparams", nargs="+", metavar="KEY:VALUE", help="override hyperparameters")
+    p.add_argument("--env-kwargs", help="RoundupConfig overrides as JSON, e.g. '{\"max_steps\": 100}'")
+    p.add_argument("--conf-folder", help="read ALGO.yml from this folder instead of the shipped zoo/hyperparams")
+    p.add_argument("--eval-freq", type=int, default=25_000, help="evaluate every N agent-steps (0: only at the end)")
+    p.add_argument("--eval-episodes", type=int, default=50, help="held-out episodes per evaluation (default 50)")
+    p.add_argument("--n-eval-envs", type=int, default=50, help="arenas stepped at once while evaluating")
+    p.add_argument("--save-freq", type=int, default=50_000, help="checkpoint every N agent-steps (0: only at the end)")
+    p.add_argument(
+        "--save-replay-buffer",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="keep the newest replay buffer with the checkpoints, so a killed run resumes exactly (default on)",
+    )
+    p.add_argument("-i", "--trained-agent", help="continue training this saved model (.zip) in a new run folder")
+    p.add_argument(
+        "--resume", metavar="RUN_FOLDER", help="continue the run in RUN_FOLDER in place, from its newest checkpoint"
+    )
+    p.add_argument("-tb", "--tensorboard-log", help="tensorboard log folder")
+    p.add_argument("-P", "--progress", action="store_true", help="show a progress bar")
+    p.add_argument("--device", default="cpu", help="torch device (default cpu)")
+    p.add_argument("--torch-threads", type=int, default=1, help="torch threads (default 1: two runs share two cores)")
+    p.add_argument("--verbose", type=int, default=1, help="0 quiet, 1 progress lines and SB3's training logs")
+    p.add_argument("--uuid", action="store_true", help="name the run folder with a unique id instead of the next number")
+    commands["train"] = cmd_train
+
+    p = sub.add_parser("compare", help="train and compare algorithms over seeds (the paper's table and Figs. 12-13)")
+    p.add_argument("algos", nargs="+", help=f"algorithms and controllers: {sorted(ALGOS)}, scripted, random")
+    p.add_argument("--env", default="roundup-3v1", choices=sorted(SCENARIOS), help="scenario")
+    p.add_argument("--seeds", type=int, default=5, help="training seeds 0..SEEDS-1 per algorithm (default 5)")
+    p.add_argument("-n", "--n-timesteps", type=int, help="agent-steps per run (default: the hyperparameter file's)")
+    p.add_argument("-f", "--log-folder", default="logs", help="runs are reused from / written to this folder")
+    p.add_argument("--n-episodes", type=int, default=100, help="held-out episodes per seed (default 100)")
+    p.add_argument("--eval-freq", type=int, help="agent-steps between curve points of new runs (default: budget / 10)")
+    commands["compare"] = cmd_compare
+
+    p = sub.add_parser("export", help="write a trained actor as ONNX, for flying it without torch or SB3")
+    add_model_choice(p)
+    p.add_argument("--env", default="roundup-3v1", choices=sorted(SCENARIOS), help="scenario the model was trained on")
+    p.add_argument("--onnx", required=True, metavar="PATH", help="the ONNX file to write")
+    p.add_argument("--opset", type=int, default=17, help="ONNX opset (default 17, at least 13)")
+    p.add_argument("--env-kwargs", help="the RoundupConfig overrides the model was trained with, as JSON")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    commands["export"] = cmd_export
+
+    p = sub.add_parser("plot", help="learning curves of run folders")
+    p.add_argument("runs", nargs="+", help="run folders (LOG_FOLDER/ALGO/ENV_N)")
+    p.add_argument("-o", "--output", default="curves.png", help="writes OUTPUT_success.png and OUTPUT_team_reward.png")
+    p.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    commands["plot"] = cmd_plot
 
     parser.set_defaults(_commands=commands)
     return parser

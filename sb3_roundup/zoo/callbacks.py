@@ -1,0 +1,176 @@
+"""The zoo's training callbacks: evaluation on held-out episodes, and checkpoints a killed run resumes from.
+
+Both count agent-steps (``model.num_timesteps``), as every step count of the package does.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_roundup.atomic import atomic_file
+from sb3_roundup.evaluation import EpisodeStats, model_policy, run_episodes
+
+#: Evaluation episode k of a training run is seeded with EVAL_SEED + k: never a training arena's seed
+#: (arena k trains from seed + k), nor an episode of ``sb3-roundup evaluate``'s held-out set.
+EVAL_SEED = 1_000_000
+#: The file in a run's checkpoint folder that names the newest complete checkpoint. It is written
+#: last, after the model and the replay buffer, so it never points at a half-written checkpoint.
+LATEST = "latest.yml"
+
+
+class Evaluations:
+    """The run's ``evaluations.npz``: per evaluation, the step count and every episode's success, team
+    reward and length (and the success rate, for a quick look)."""
+
+    KEYS = ("timesteps", "successes", "team_rewards", "lengths")
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.rows: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+        if path.exists():
+            with np.load(path) as data:
+                self.rows = [
+                    (int(t), data["successes"][i], data["team_rewards"][i], data["lengths"][i])
+                    for i, t in enumerate(data["timesteps"])
+                ]
+
+    def add(self, timesteps: int, stats: EpisodeStats) -> None:
+        self.rows.append((timesteps, stats.success, stats.team_reward, stats.length))
+        self.save()
+
+    def truncate(self, timesteps: int) -> None:
+        """Forget evaluations made after ``timesteps`` (those of a segment lost to a kill)."""
+        self.rows = [row for row in self.rows if row[0] <= timesteps]
+        self.save()
+
+    def save(self) -> None:
+        arrays = {key: np.array([row[i] for row in self.rows]) for i, key in enumerate(self.KEYS)}
+        arrays["success_rate"] = arrays["successes"].mean(axis=-1) if self.rows else np.zeros(0)
+        with atomic_file(self.path) as file:
+            np.savez(file, **arrays)
+
+
+class RoundupEvalCallback(BaseCallback):
+    """Every ``eval_freq`` agent-steps, play ``n_episodes`` held-out episodes with the deterministic policy,
+    log ``eval/success_rate``, ``eval/team_reward`` (the paper's, summed over the UAVs) and
+    ``eval/length``, append them to ``evaluations.npz`` and keep ``best_model.zip`` by success rate.
+
+    :param env_id: the scenario; ``env_kwargs`` its RoundupConfig overrides.
+    :param run_folder: where ``evaluations.npz``, ``best_model.zip`` and ``best.yml`` go.
+    :param n_eval_envs: arenas stepped at once while evaluating (episodes are played in batches of it).
+    """
+
+    def __init__(
+        self,
+        env_id: str,
+        env_kwargs: dict[str, Any],
+        run_folder: Path,
+        eval_freq: int,
+        n_episodes: int,
+        n_eval_envs: int,
+        verbose: int = 1,
+    ) -> None:
+        super().__init__(verbose)
+        self.env_id, self.env_kwargs = env_id, env_kwargs
+        self.run_folder = run_folder
+        self.eval_freq, self.n_episodes, self.n_eval_envs = eval_freq, n_episodes, max(1, n_eval_envs)
+        self.evaluations = Evaluations(run_folder / "evaluations.npz")
+        best = run_folder / "best.yml"
+        self.best_success = yaml.safe_load(best.read_text())["success_rate"] if best.exists() else -1.0
+        self.last_eval = self.evaluations.rows[-1][0] if self.evaluations.rows else 0
+
+    def _on_step(self) -> bool:
+        if self.eval_freq > 0 and self.num_timesteps - self.last_eval >= self.eval_freq:
+            self.evaluate()
+        return True
+
+    def evaluate(self) -> EpisodeStats:
+        self.last_eval = self.num_timesteps
+        policy = model_policy(self.model)
+        batches = []
+        for start in range(0, self.n_episodes, self.n_eval_envs):
+            count = min(self.n_eval_envs, self.n_episodes - start)
+            batches.append(run_episodes(self.env_id, policy, count, seed=EVAL_SEED + start, **self.env_kwargs))
+        stats = EpisodeStats(*(np.concatenate([getattr(b, f) for b in batches]) for f in ("success", "team_reward", "length")))
+        self.evaluations.add(self.num_timesteps, stats)
+        self.logger.record("eval/success_rate", stats.success_rate)
+        self.logger.record("eval/team_reward", float(stats.team_reward.mean()))
+        self.logger.record("eval/length", float(stats.length.mean()))
+        if self.verbose:
+            print(
+                f"eval at {self.num_timesteps:,} agent-steps: success {stats.success_rate:.2f}, "
+                f"team reward {stats.team_reward.mean():.1f} ({self.n_episodes} episodes)",
+                flush=True,
+            )
+        if stats.success_rate > self.best_success:
+            self.best_success = stats.success_rate
+            save_model(self.model, self.run_folder / "best_model.zip")
+            with atomic_file(self.run_folder / "best.yml", mode="w") as file:
+                yaml.safe_dump({"success_rate": float(stats.success_rate), "timesteps": int(self.num_timesteps)}, file)
+        return stats
+
+
+class ResumableCheckpoint(BaseCallback):
+    """Every ``save_freq`` agent-steps, save the model and (with ``save_replay_buffer``) its replay buffer
+    into ``checkpoints/``, then name them in ``latest.yml``.
+
+    Each file is written atomically and ``latest.yml`` last, so a run killed at any moment leaves a
+    complete checkpoint that ``latest.yml`` names. Every model checkpoint is kept; only the newest
+    replay buffer is (they are large).
+    """
+
+    def __init__(self, folder: Path, save_freq: int, save_replay_buffer: bool, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.folder, self.save_freq, self.save_replay_buffer = folder, save_freq, save_replay_buffer
+        latest = read_latest(folder)
+        self.last_save = latest["timesteps"] if latest else 0
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        # At the end of a rollout, not on a step: SB3 stores a step's transition after the step's
+        # callbacks, so a buffer saved there would lack it and a resumed run would lose it.
+        if self.save_freq > 0 and self.num_timesteps - self.last_save >= self.save_freq:
+            self.save()
+
+    def save(self) -> dict[str, Any]:
+        """Write a checkpoint at the current step and return what ``latest.yml`` now says."""
+        self.last_save = steps = self.num_timesteps
+        previous = read_latest(self.folder)
+        entry: dict[str, Any] = {"timesteps": int(steps), "model": f"rl_model_{steps}_steps.zip", "replay_buffer": None}
+        save_model(self.model, self.folder / entry["model"])
+        if self.save_replay_buffer and hasattr(self.model, "replay_buffer"):
+            entry["replay_buffer"] = f"rl_model_replay_buffer_{steps}_steps.pkl"
+            save_replay_buffer(self.model, self.folder / entry["replay_buffer"])
+        with atomic_file(self.folder / LATEST, mode="w") as file:
+            yaml.safe_dump(entry, file)
+        if previous and previous.get("replay_buffer") and previous["replay_buffer"] != entry["replay_buffer"]:
+            (self.folder / previous["replay_buffer"]).unlink(missing_ok=True)
+        if self.verbose:
+            print(f"checkpoint at {steps:,} agent-steps in {self.folder}", flush=True)
+        return entry
+
+
+def save_model(model: BaseAlgorithm, path: Path) -> None:
+    """``model.save(path)``, atomically for every algorithm (SB3's own ``save`` writes in place)."""
+    with atomic_file(path, "zip") as file:
+        model.save(file)
+
+
+def save_replay_buffer(model: BaseAlgorithm, path: Path) -> None:
+    """``model.save_replay_buffer(path)``, atomically for every algorithm."""
+    with atomic_file(path, "pkl") as file:
+        model.save_replay_buffer(file)
+
+
+def read_latest(folder: Path) -> dict[str, Any] | None:
+    """What ``latest.yml`` says (``None`` if there is no checkpoint yet)."""
+    path = folder / LATEST
+    return yaml.safe_load(path.read_text()) if path.exists() else None

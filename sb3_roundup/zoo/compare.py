@@ -1,0 +1,291 @@
+"""``sb3-roundup compare`` and ``plot``: several algorithms x seeds on the same held-out episodes, the
+paper's Table 3 row (mean and 95% interval over seeds) and its Figs. 12-13 (team reward and success
+over training, mean line and interval band per algorithm).
+
+Intervals over seeds are percentile bootstrap intervals of the mean (``scipy.stats.bootstrap``, 10,000
+resamples, fixed seed). rliable, which rl-zoo's ``--rliable`` plots use, computes the same stratified
+bootstrap, but its release pins ``arch < 8``, and arch 7 does not import with pandas 3.
+A built-in controller (``scripted``, ``random``) has no training seeds: its row is its success over
+the episodes, with a Wilson interval, and a dashed line in the success figure.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from scipy import stats as scipy_stats
+
+from sb3_roundup.atomic import atomic_file, atomic_path
+from sb3_roundup.env.config import make_config
+from sb3_roundup.evaluation import model_policy, random_policy, run_episodes
+from sb3_roundup.zoo.algos import ALGOS
+from sb3_roundup.zoo.models import load_for_scenario, run_folders
+from sb3_roundup.zoo.train import TrainArgs, train
+
+#: Episode k of every comparison is seeded with HELDOUT_SEED + k: apart from the training arenas
+#: (seed + k) and from the training-time evaluations (callbacks.EVAL_SEED + k).
+HELDOUT_SEED = 2_000_000
+CONTROLLERS = ("scripted", "random")
+
+
+@dataclass
+class AlgoResult:
+    """One algorithm's held-out results: one row per training seed (a single row for a controller)."""
+
+    algo: str
+    success: list[float] = field(default_factory=list)
+    team_reward: list[float] = field(default_factory=list)
+    runs: list[str] = field(default_factory=list)
+    curves: list[dict[str, np.ndarray]] = field(default_factory=list)  # per seed: timesteps, success, team_reward
+    controller_summary: dict[str, Any] | None = None  # a controller's EpisodeStats.summary()
+
+
+def mean_interval(values: list[float] | np.ndarray, seed: int = 0) -> tuple[float, float, float]:
+    """Mean and its 95% percentile-bootstrap interval (a single value is its own interval)."""
+    values = np.asarray(values, dtype=float)
+    mean = float(values.mean())
+    if len(values) < 2 or np.all(values == values[0]):
+        return mean, mean, mean
+    result = scipy_stats.bootstrap(
+        (values,), np.mean, n_resamples=10_000, confidence_level=0.95, method="percentile", random_state=seed
+    )
+    return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def finished_run(log_folder: Path, algo: str, env_id: str, seed: int, n_timesteps: int | None) -> Path | None:
+    """A finished run of the same configuration (algo, env, seed, budget, no overrides), to reuse."""
+    for run in sorted(run_folders(log_folder, algo, env_id).values()):
+        args_file = run / env_id / "args.yml"
+        if not (run / f"{env_id}.zip").exists() or not args_file.exists():
+            continue
+        args = yaml.safe_load(args_file.read_text())
+        same = args["seed"] == seed and not args["hyperparams"] and not args["env_kwargs"] and not args["trained_agent"]
+        if same and (n_timesteps is None or args["n_timesteps"] == n_timesteps):
+            return run
+    return None
+
+
+def learning_curve(run: Path) -> dict[str, np.ndarray]:
+    with np.load(run / "evaluations.npz") as data:
+        return {
+            "timesteps": data["timesteps"],
+            "success": data["successes"].mean(axis=-1),
+            "team_reward": data["team_rewards"].mean(axis=-1),
+        }
+
+
+def compare(
+    algos: list[str],
+    env_id: str,
+    seeds: int,
+    n_timesteps: int | None,
+    log_folder: str | Path = "logs",
+    n_episodes: int = 100,
+    eval_freq: int | None = None,
+    verbose: int = 1,
+) -> tuple[Path, list[AlgoResult]]:
+    """Train what is missing, evaluate every seed on the same held-out episodes, write the table and figures.
+
+    :param seeds: training seeds 0 .. seeds - 1 for each trained algorithm.
+    :param n_timesteps: training budget in agent-steps (default: each hyperparameter file's).
+    :param eval_freq: agent-steps between the training-time evaluations that make the curves
+        (default: a tenth of the budget).
+    :return: the output folder ``<log_folder>/compare/<env>_<N>`` and the results.
+    """
+    unknown = sorted(set(algos) - set(ALGOS) - set(CONTROLLERS))
+    if unknown:
+        raise ValueError(f"unknown algorithm(s) {unknown}; allowed: {sorted(ALGOS)} and the controllers {list(CONTROLLERS)}")
+    if seeds < 1 or n_episodes < 1:
+        raise ValueError(f"--seeds={seeds} and -n-episodes={n_episodes} must be >= 1")
+    log_folder = Path(log_folder)
+    config = make_config(env_id)
+    results = []
+    for algo in algos:
+        result = AlgoResult(algo)
+        if algo in CONTROLLERS:
+            from sb3_roundup.env.scripted import ScriptedController
+
+            policy = ScriptedController(config) if algo == "scripted" else random_policy(0)
+            episodes = run_episodes(config, policy, n_episodes, seed=HELDOUT_SEED)
+            result.success, result.team_reward = [episodes.success_rate], [float(episodes.team_reward.mean())]
+            result.controller_summary = episodes.summary()
+            results.append(result)
+            continue
+        for seed in range(seeds):
+            run = finished_run(log_folder, algo, env_id, seed, n_timesteps)
+            if run is None:
+                budget = n_timesteps
+                frequency = eval_freq if eval_freq is not None else max(1, (budget or 1_000_000) // 10)
+                args = TrainArgs(
+                    algo,
+                    env_id,
+                    n_timesteps=budget,
+                    seed=seed,
+                    log_folder=str(log_folder),
+                    eval_freq=frequency,
+                    verbose=verbose,
+                )
+                run = train(args)
+            elif verbose:
+                print(f"reusing {run}")
+            model = load_for_scenario(algo, run / f"{env_id}.zip", env_id)
+            episodes = run_episodes(config, model_policy(model), n_episodes, seed=HELDOUT_SEED)
+            result.success.append(episodes.success_rate)
+            result.team_reward.append(float(episodes.team_reward.mean()))
+            result.runs.append(str(run))
+            result.curves.append(learning_curve(run))
+            if verbose:
+                print(f"{algo} seed {seed}: success {episodes.success_rate:.2f} on {n_episodes} held-out episodes")
+        results.append(result)
+    out = _output_folder(log_folder, env_id)
+    _write_table(out, env_id, results, n_episodes)
+    _write_figures(out, env_id, results)
+    return out, results
+
+
+def _output_folder(log_folder: Path, env_id: str) -> Path:
+    parent = log_folder / "compare"
+    parent.mkdir(parents=True, exist_ok=True)
+    number = 1
+    while True:
+        try:
+            (parent / f"{env_id}_{number}").mkdir()
+            return parent / f"{env_id}_{number}"
+        except FileExistsError:
+            number += 1
+
+
+def table_rows(results: list[AlgoResult]) -> list[dict[str, Any]]:
+    rows = []
+    for r in results:
+        if r.controller_summary is not None:
+            success = (r.success[0], *r.controller_summary["success_ci95"])
+            reward = (r.team_reward[0], r.team_reward[0], r.team_reward[0])
+        else:
+            success, reward = mean_interval(r.success), mean_interval(r.team_reward)
+        rows.append(
+            {"algo": r.algo, "seeds": len(r.success), "success": success, "team_reward": reward, "per_seed": r.success}
+        )
+    return rows
+
+
+def _write_table(out: Path, env_id: str, results: list[AlgoResult], n_episodes: int) -> None:
+    rows = table_rows(results)
+    lines = [
+        f"Held-out evaluation on {env_id}: {n_episodes} episodes per seed (episode k seeded with {HELDOUT_SEED} + k); "
+        "mean over training seeds with its 95% bootstrap interval (controllers: over episodes, Wilson interval).",
+        "",
+        "| algorithm | seeds | success [95% CI] | team reward [95% CI] | success per seed |",
+        "|---|---:|---:|---:|---|",
+    ]
+    for row in rows:
+        s, t = row["success"], row["team_reward"]
+        per_seed = " / ".join(f"{v:.2f}" for v in row["per_seed"])
+        success, reward = f"{s[0]:.2f} [{s[1]:.2f}, {s[2]:.2f}]", f"{t[0]:.1f} [{t[1]:.1f}, {t[2]:.1f}]"
+        lines.append(f"| {row['algo']} | {row['seeds']} | {success} | {reward} | {per_seed} |")
+    with atomic_file(out / "table.md", mode="w") as file:
+        file.write("\n".join(lines) + "\n")
+    with atomic_file(out / "results.json", mode="w") as file:
+        json.dump(
+            {
+                "env": env_id,
+                "episodes": n_episodes,
+                "heldout_seed": HELDOUT_SEED,
+                "rows": rows,
+                "runs": {r.algo: r.runs for r in results},
+            },
+            file,
+            indent=2,
+        )
+    print("\n".join(lines))
+
+
+def _band(curves: list[dict[str, np.ndarray]], key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and 95% interval over seeds at the evaluation steps every seed shares."""
+    common = curves[0]["timesteps"]
+    for c in curves[1:]:
+        common = np.intersect1d(common, c["timesteps"])
+    values = np.stack([c[key][np.searchsorted(c["timesteps"], common)] for c in curves])  # (seeds, points)
+    bands = np.array([mean_interval(values[:, j]) for j in range(len(common))]).reshape(-1, 3)
+    return common, bands[:, 0], bands[:, 1], bands[:, 2]
+
+
+def plot_curves(
+    path: Path,
+    series: dict[str, list[dict[str, np.ndarray]]],
+    key: str,
+    ylabel: str,
+    title: str,
+    lines: dict[str, float] | None = None,
+) -> Path:
+    """One mean line and interval band per entry of ``series`` (label -> per-seed curves), as a PNG."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.2), dpi=120)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    for label, curves in series.items():
+        steps, mean, low, high = _band(curves, key)
+        ax.plot(steps, mean, marker="o", markersize=3, label=f"{label} ({len(curves)} seed{'s' * (len(curves) > 1)})")
+        ax.fill_between(steps, low, high, alpha=0.2)
+    for label, value in (lines or {}).items():
+        ax.axhline(value, linestyle="--", color="grey", linewidth=1)
+        ax.annotate(label, (0.01, value), xycoords=("axes fraction", "data"), fontsize=8, va="bottom", color="grey")
+    ax.set_xlabel("agent-steps")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
+    return path
+
+
+def _write_figures(out: Path, env_id: str, results: list[AlgoResult]) -> None:
+    trained = {r.algo: r.curves for r in results if r.curves}
+    if not trained:
+        return
+    controllers = {r.algo: r.success[0] for r in results if r.algo in CONTROLLERS}
+    plot_curves(
+        out / "fig12_team_reward.png",
+        trained,
+        "team_reward",
+        "team reward (training-time evaluations)",
+        f"Fig. 12: team reward over training, {env_id}",
+    )
+    plot_curves(
+        out / "fig13_success.png",
+        trained,
+        "success",
+        "success rate (training-time evaluations)",
+        f"Fig. 13: success rate over training, {env_id}",
+        lines=controllers,
+    )
+    print(f"wrote {out / 'table.md'}, {out / 'fig12_team_reward.png'}, {out / 'fig13_success.png'}")
+
+
+def plot_paths(out: str | Path) -> tuple[Path, Path]:
+    """The two files ``plot`` writes for ``out``: ``<stem>_success.png`` and ``<stem>_team_reward.png``."""
+    out = Path(out)
+    return out.with_name(f"{out.stem}_success{out.suffix}"), out.with_name(f"{out.stem}_team_reward{out.suffix}")
+
+
+def plot_runs(runs: list[str | Path], out: str | Path) -> tuple[Path, Path]:
+    """Learning curves of any runs (success and team reward over training), one line per run."""
+    folders = [Path(r) for r in runs]
+    for run in folders:
+        if not (run / "evaluations.npz").exists():
+            raise ValueError(f"{run} has no evaluations.npz: not a run folder, or no evaluation yet")
+    unique_names = len({r.name for r in folders}) == len(folders)
+    series = {(run.name if unique_names else str(run)): [learning_curve(run)] for run in folders}
+    success, reward = plot_paths(out)
+    plot_curves(success, series, "success", "success rate", "success over training")
+    plot_curves(reward, series, "team_reward", "team reward", "team reward over training")
+    return success, reward

@@ -1,0 +1,192 @@
+"""Hyperparameter files in the rl-baselines3-zoo format, and their translation into algorithm arguments.
+
+``zoo/hyperparams/<algo>.yml`` is keyed by env id, with an optional ``default:`` block that the env's
+block is laid over::
+
+    roundup-3v1:
+      n_timesteps: !!float 1.2e6     # agent-steps, as SB3 counts them
+      policy: MlpPolicy
+      n_envs: 8                      # arenas stepped together (each has N agent slots)
+      learning_rate: lin_1e-3        # a linear schedule from 1e-3 to 0
+      noise_type: normal             # exploration noise of off-policy algorithms
+      noise_std: 0.1
+      policy_kwargs: "dict(net_arch=[256, 256])"
+      env_kwargs: {max_steps: 200}   # RoundupConfig overrides
+
+The zoo's own keys (:data:`ZOO_KEYS`) say how to build and run the experiment; every other key is a
+keyword argument of the algorithm and is checked against what that algorithm accepts. String values
+of ``policy_kwargs`` are evaluated in a namespace holding only ``dict``, ``nn`` and ``th``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+import yaml
+from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+from torch import nn
+
+from sb3_roundup.env.config import SCENARIOS, make_config
+from sb3_roundup.zoo.algos import OFF_POLICY, check_arguments
+
+#: Keys of a hyperparameter block that the zoo consumes itself rather than passing to the algorithm.
+ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "noise_type", "noise_std")
+#: Noise types of the ``noise_type`` key.
+NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
+#: Argument values that may be written as schedules (``lin_<start>``).
+SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
+_EVAL_NAMESPACE = {"__builtins__": {}, "dict": dict, "nn": nn, "th": th}
+
+
+@dataclass
+class Experiment:
+    """What one training run is made of: the algorithm's arguments and how to build its environment.
+
+    :param algo: the algorithm's command-line name.
+    :param env_id: the scenario.
+    :param hyperparams: the merged block as written (strings kept), for ``config.yml``.
+    """
+
+    algo: str
+    env_id: str
+    hyperparams: dict[str, Any]
+    n_timesteps: int = 0
+    policy: str = "MlpPolicy"
+    n_envs: int = 8
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    algo_kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+def hyperparams_path(algo: str, folder: str | Path | None = None) -> Path:
+    """``<folder>/<algo>.yml``; by default the files shipped with the package."""
+    if folder is None:
+        from sb3_roundup.zoo.shipped import zoo_data
+
+        folder = zoo_data() / "hyperparams"
+    return Path(folder) / f"{algo}.yml"
+
+
+def load_block(algo: str, env_id: str, folder: str | Path | None = None) -> dict[str, Any]:
+    """The hyperparameters of ``algo`` on ``env_id``: the ``default:`` block with the env's block laid over it."""
+    path = hyperparams_path(algo, folder)
+    if not path.exists():
+        raise ValueError(f"no hyperparameter file {path} for algorithm {algo!r}")
+    try:
+        blocks = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as err:
+        raise ValueError(f"{path} is not valid YAML: {err}") from None
+    if not isinstance(blocks, dict) or not all(isinstance(v, dict) for v in blocks.values()):
+        raise ValueError(f"{path} must map env ids (or 'default') to blocks of key: value")
+    unknown = sorted(set(blocks) - set(SCENARIOS) - {"default"})
+    if unknown:
+        raise ValueError(f"{path}: unknown env id(s) {unknown}; allowed: {sorted(SCENARIOS)} and 'default'")
+    if env_id not in blocks and "default" not in blocks:
+        raise ValueError(f"{path} has no block for {env_id!r} and no 'default' block")
+    return {**blocks.get("default", {}), **blocks.get(env_id, {})}
+
+
+def parse_overrides(pairs: list[str] | None) -> dict[str, Any]:
+    """``-params key:value ...`` as a dict; values are read as YAML (numbers, lists, booleans, strings)."""
+    overrides: dict[str, Any] = {}
+    for pair in pairs or []:
+        key, sep, value = pair.partition(":")
+        if not sep or not key:
+            raise ValueError(f"-params {pair!r} is malformed: write key:value, e.g. learning_rate:0.001")
+        try:
+            overrides[key] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise ValueError(f"-params {key}: cannot read the value {value!r}") from None
+    return overrides
+
+
+def linear_schedule(start: float) -> Callable[[float], float]:
+    """SB3 schedule from ``start`` at the beginning of training down to 0 at the end."""
+
+    def schedule(progress_remaining: float) -> float:
+        return progress_remaining * start
+
+    return schedule
+
+
+def _schedule(key: str, value: Any) -> Any:
+    if isinstance(value, str) and value.startswith("lin_"):
+        try:
+            return linear_schedule(float(value[4:]))
+        except ValueError:
+            raise ValueError(f"hyperparameter {key}={value!r}: a schedule is written lin_<number>, e.g. lin_1e-3") from None
+    return value
+
+
+def _policy_kwargs(value: Any) -> dict[str, Any]:
+    if isinstance(value, str):
+        try:
+            value = eval(value, _EVAL_NAMESPACE)  # noqa: S307 - the user's own file, a namespace without builtins
+        except Exception as err:  # noqa: BLE001 - any mistake in the expression is the user's to fix
+            raise ValueError(f"hyperparameter policy_kwargs={value!r} cannot be evaluated: {err}") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"hyperparameter policy_kwargs must be a dict or a 'dict(...)' string, got {value!r}")
+    return value
+
+
+def build_experiment(
+    algo: str,
+    env_id: str,
+    overrides: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    folder: str | Path | None = None,
+) -> Experiment:
+    """Read ``algo``'s block for ``env_id``, lay ``-params`` overrides and ``--env-kwargs`` over it, and check it.
+
+    :raises ValueError: naming the bad key or value and what is allowed.
+    """
+    if env_id not in SCENARIOS:
+        raise ValueError(f"unknown env {env_id!r}; allowed: {sorted(SCENARIOS)}")
+    block = {**load_block(algo, env_id, folder), **(overrides or {})}
+    if env_kwargs:
+        block["env_kwargs"] = {**(block.get("env_kwargs") or {}), **env_kwargs}
+    experiment = Experiment(algo, env_id, dict(block))
+    experiment.n_timesteps = _positive_int("n_timesteps", block.get("n_timesteps", 1_000_000))
+    experiment.policy = str(block.get("policy", "MlpPolicy"))
+    experiment.n_envs = _positive_int("n_envs", block.get("n_envs", 8))
+    experiment.env_kwargs = dict(block.get("env_kwargs") or {})
+    make_config(env_id, **experiment.env_kwargs)  # bad RoundupConfig fields fail here, with their names
+
+    kwargs = {k: _schedule(k, v) if k in SCHEDULE_KEYS else v for k, v in block.items() if k not in ZOO_KEYS}
+    if "policy_kwargs" in kwargs:
+        kwargs["policy_kwargs"] = _policy_kwargs(kwargs["policy_kwargs"])
+    if "train_freq" in kwargs and isinstance(kwargs["train_freq"], list):
+        kwargs["train_freq"] = tuple(kwargs["train_freq"])
+    noise = _action_noise(algo, block.get("noise_type"), block.get("noise_std"))
+    if noise is not None:
+        kwargs["action_noise"] = noise
+    check_arguments(algo, kwargs)
+    experiment.algo_kwargs = kwargs
+    return experiment
+
+
+def _positive_int(key: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 1:
+        raise ValueError(f"hyperparameter {key}={value!r} is invalid: must be a number >= 1")
+    return int(value)
+
+
+def _action_noise(algo: str, noise_type: Any, noise_std: Any) -> Any:
+    if noise_type is None:
+        if noise_std is not None:
+            raise ValueError(f"hyperparameter noise_std={noise_std!r} needs a noise_type; allowed: {list(NOISE_TYPES)}")
+        return None
+    if algo not in OFF_POLICY:
+        raise ValueError(f"hyperparameter noise_type={noise_type!r}: {algo} takes no action noise")
+    if noise_type not in NOISE_TYPES:
+        raise ValueError(f"hyperparameter noise_type={noise_type!r} is unknown; allowed: {list(NOISE_TYPES)}")
+    std = 0.1 if noise_std is None else noise_std
+    if isinstance(std, bool) or not isinstance(std, (int, float)) or std < 0:
+        raise ValueError(f"hyperparameter noise_std={noise_std!r} is invalid: must be a number >= 0")
+    kind = NormalActionNoise if noise_type == "normal" else OrnsteinUhlenbeckActionNoise
+    return kind(np.zeros(1), std * np.ones(1))

@@ -1,0 +1,89 @@
+"""Finding a trained model (shipped, or in a run folder) and loading it for a scenario, with clear errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+from sb3_roundup.env.config import make_config
+from sb3_roundup.env.observation import ObservationLayout
+from sb3_roundup.zoo.algos import algo_class
+from sb3_roundup.zoo.shipped import shipped_model_path
+
+
+def run_folders(log_folder: str | Path, algo: str, env_id: str) -> dict[int, Path]:
+    """The numbered runs ``<log_folder>/<algo>/<env>_<N>`` by N."""
+    runs = {}
+    for path in (Path(log_folder) / algo).glob(f"{env_id}_*"):
+        suffix = path.name[len(env_id) + 1 :]
+        if suffix.isdigit() and path.is_dir():
+            runs[int(suffix)] = path
+    return runs
+
+
+def find_model(
+    algo: str,
+    env_id: str,
+    folder: str | Path | None = None,
+    exp_id: int = 0,
+    load_best: bool = False,
+    load_checkpoint: int | None = None,
+) -> Path:
+    """The model file to play or evaluate, as rl-zoo's ``enjoy`` picks it.
+
+    :param folder: a log folder (``-f`` of ``train``); ``None`` means the shipped model.
+    :param exp_id: the run number N of ``<env>_<N>``; 0 means the newest run.
+    :param load_best: the run's ``best_model.zip`` instead of its final model.
+    :param load_checkpoint: the run's checkpoint at this many agent-steps.
+    """
+    if folder is None:
+        if load_best or load_checkpoint is not None or exp_id:
+            raise ValueError(
+                "--exp-id, --load-best and --load-checkpoint pick a trained run: give its log folder with --folder"
+            )
+        return shipped_model_path(algo, env_id)
+    runs = run_folders(folder, algo, env_id)
+    if not runs:
+        raise ValueError(f"no run of {algo} on {env_id} in {Path(folder) / algo}")
+    if exp_id and exp_id not in runs:
+        raise ValueError(f"--exp-id {exp_id}: no run {env_id}_{exp_id}; the runs are {sorted(runs)}")
+    run = runs[exp_id or max(runs)]
+    if load_checkpoint is not None:
+        path = run / "checkpoints" / f"rl_model_{load_checkpoint}_steps.zip"
+        if not path.exists():
+            steps = sorted(int(p.name.split("_")[2]) for p in (run / "checkpoints").glob("rl_model_*_steps.zip"))
+            raise ValueError(f"--load-checkpoint {load_checkpoint}: {run} has checkpoints at {steps}")
+        return path
+    path = run / ("best_model.zip" if load_best else f"{env_id}.zip")
+    if not path.exists():
+        what = "best model (no evaluation yet)" if load_best else "final model (the run has not finished)"
+        raise ValueError(f"{path} does not exist: {run} has no {what}; --load-checkpoint STEP plays a checkpoint")
+    return path
+
+
+def load_for_scenario(algo: str, path: str | Path, env_id: str, env_kwargs: dict[str, Any] | None = None) -> BaseAlgorithm:
+    """Load ``path`` as ``algo`` and check it fits ``env_id``'s observations.
+
+    :raises ValueError: for a missing or unreadable file, or a model trained on another scenario or
+        observation layout (naming both).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"model {path} does not exist")
+    cls = algo_class(algo)
+    try:
+        model = cls.load(path, device="cpu")
+    except Exception as err:  # noqa: BLE001 - a corrupt zip surfaces as many exception types
+        raise ValueError(f"{path} cannot be loaded as {cls.__name__}: {type(err).__name__}: {err}") from None
+    cfg = make_config(env_id, **(env_kwargs or {}))
+    layout = ObservationLayout.build(cfg.n_uavs, cfg.n_targets, cfg.n_obstacles)
+    trained = getattr(model, "obs_layout", None)
+    if trained is not None and trained != layout:
+        raise ValueError(f"{path} was trained with observation layout {trained}; {env_id} has {layout}")
+    if model.observation_space.shape != (layout.size,):
+        raise ValueError(
+            f"{path} was trained on observations of shape {model.observation_space.shape}; {env_id} has ({layout.size},)"
+        )
+    return model

@@ -1,0 +1,230 @@
+"""Training runs in rl-baselines3-zoo run folders, that a Ctrl-C or a kill never loses.
+
+A run folder ``<log_folder>/<algo>/<env>_<N>/`` (N the next free number; an earlier run is never
+touched) holds::
+
+    <env>.zip                 the final model (also written on Ctrl-C)
+    best_model.zip, best.yml  the model with the best evaluation success rate so far, and its score
+    evaluations.npz           every evaluation: timesteps, per-episode successes, team rewards, lengths
+    <k>.monitor.csv           SB3's monitor log, one file per session (a resumed run adds one)
+    checkpoints/              rl_model_<steps>_steps.zip, the newest replay buffer, latest.yml
+    <env>/config.yml          the hyperparameters as read (rl-zoo's name)
+    <env>/args.yml            the arguments of the run, which ``--resume`` reads back
+    command.txt               the command line that started the run (and each resume)
+
+``resume(run_folder)`` continues a run in place from the checkpoint ``checkpoints/latest.yml`` names:
+step count, replay buffer, evaluations (those made after that checkpoint are dropped and redone)
+and checkpoints carry on, so the learning curve has no seam.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shlex
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch as th
+import yaml
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor
+
+from sb3_roundup.atomic import atomic_file
+from sb3_roundup.env.vec_env import make_vec_env
+from sb3_roundup.zoo.algos import algo_class
+from sb3_roundup.zoo.callbacks import ResumableCheckpoint, RoundupEvalCallback, read_latest, save_model
+from sb3_roundup.zoo.hyperparams import Experiment, build_experiment
+
+
+@dataclass
+class TrainArgs:
+    """Everything a run is started with (saved as ``<env>/args.yml``); see ``sb3-roundup train --help``."""
+
+    algo: str
+    env: str
+    n_timesteps: int | None = None
+    seed: int = 0
+    log_folder: str = "logs"
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    hyperparams_folder: str | None = None
+    eval_freq: int = 25_000
+    eval_episodes: int = 50
+    n_eval_envs: int = 50
+    save_freq: int = 50_000
+    save_replay_buffer: bool = True
+    trained_agent: str | None = None
+    tensorboard_log: str | None = None
+    progress: bool = False
+    device: str = "cpu"
+    torch_threads: int = 1
+    verbose: int = 1
+    uuid: bool = False
+
+    def __post_init__(self) -> None:
+        least = {"eval_freq": 0, "save_freq": 0, "eval_episodes": 1, "n_eval_envs": 1, "torch_threads": 1}
+        for name, low in least.items():
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < low:
+                raise ValueError(f"--{name.replace('_', '-')}={value!r} is invalid: must be an integer >= {low}")
+        if self.n_timesteps is not None and self.n_timesteps < 1:
+            raise ValueError(f"--n-timesteps={self.n_timesteps} is invalid: must be >= 1")
+
+
+def run_folder_for(log_folder: str | Path, algo: str, env_id: str, uuid: bool = False) -> Path:
+    """Create and return ``<log_folder>/<algo>/<env>_<N>`` with N the next free number (or a uuid suffix)."""
+    parent = Path(log_folder) / algo
+    parent.mkdir(parents=True, exist_ok=True)
+    if uuid:
+        import uuid as uuid_module
+
+        folder = parent / f"{env_id}_{uuid_module.uuid4().hex[:12]}"
+        folder.mkdir()
+        return folder
+    taken = [int(p.name.rsplit("_", 1)[1]) for p in parent.glob(f"{env_id}_*") if p.name.rsplit("_", 1)[1].isdigit()]
+    number = max(taken, default=0) + 1
+    while True:  # mkdir without exist_ok: two runs started at once never share a folder
+        try:
+            folder = parent / f"{env_id}_{number}"
+            folder.mkdir()
+            return folder
+        except FileExistsError:
+            number += 1
+
+
+def make_training_env(experiment: Experiment, seed: int, monitor_file: Path) -> VecEnv:
+    """The vectorised view (``n_envs`` arenas, arena k seeded with seed + k) with a monitor log."""
+    env = make_vec_env(experiment.env_id, n_envs=experiment.n_envs, seed=seed, **experiment.env_kwargs)
+    return VecMonitor(env, filename=str(monitor_file), info_keywords=("is_success",))
+
+
+def _write_yaml(path: Path, data: Any) -> None:
+    with atomic_file(path, mode="w") as file:
+        yaml.safe_dump(data, file, sort_keys=False)
+
+
+def _append_command(folder: Path) -> None:
+    path = folder / "command.txt"
+    previous = path.read_text() if path.exists() else ""
+    with atomic_file(path, mode="w") as file:
+        file.write(previous + shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) + "\n")
+
+
+def _monitor_file(folder: Path) -> Path:
+    return folder / str(len(list(folder.glob("*.monitor.csv"))))
+
+
+def train(args: TrainArgs) -> Path:
+    """Start a new run; returns its folder. Ctrl-C saves the model and replay buffer and returns cleanly."""
+    experiment = build_experiment(args.algo, args.env, args.hyperparams, args.env_kwargs, args.hyperparams_folder)
+    if args.n_timesteps is not None:
+        experiment.n_timesteps = args.n_timesteps
+    folder = run_folder_for(args.log_folder, args.algo, args.env, args.uuid)
+    _write_yaml(folder / args.env / "config.yml", experiment.hyperparams)
+    _write_yaml(folder / args.env / "args.yml", {**dataclasses.asdict(args), "n_timesteps": experiment.n_timesteps})
+    _append_command(folder)
+    th.set_num_threads(args.torch_threads)
+    env = make_training_env(experiment, args.seed, _monitor_file(folder))
+    cls = algo_class(args.algo)
+    if args.trained_agent:
+        model = load_model(cls, args.trained_agent, env, args.device)
+        print(f"continuing from {args.trained_agent} ({model.num_timesteps:,} agent-steps)")
+    else:
+        model = cls(
+            experiment.policy,
+            env,
+            seed=args.seed,
+            device=args.device,
+            verbose=args.verbose,
+            tensorboard_log=args.tensorboard_log,
+            **experiment.algo_kwargs,
+        )
+    print(f"training {args.algo} on {args.env} for {experiment.n_timesteps:,} agent-steps; run folder {folder}")
+    _learn(model, experiment, args, folder, remaining=experiment.n_timesteps, reset=not args.trained_agent)
+    return folder
+
+
+def resume(run_folder: str | Path, algo: str | None = None, env_id: str | None = None) -> Path:
+    """Continue a run in place from its newest checkpoint; returns the folder.
+
+    :raises ValueError: if the folder is not a run, has no checkpoint yet, or is of another algo / env.
+    """
+    folder = Path(run_folder)
+    args_files = list(folder.glob("*/args.yml"))
+    if not folder.is_dir() or len(args_files) != 1:
+        raise ValueError(f"--resume {run_folder}: not a run folder (no <env>/args.yml inside)")
+    stored = yaml.safe_load(args_files[0].read_text())
+    args = TrainArgs(**stored)
+    for given, kept, what in ((algo, args.algo, "algorithm"), (env_id, args.env, "env")):
+        if given is not None and given != kept:
+            raise ValueError(f"--resume {run_folder} is a run of {what} {kept!r}, not {given!r}")
+    latest = read_latest(folder / "checkpoints")
+    if latest is None:
+        raise ValueError(f"--resume {run_folder}: the run has no checkpoint yet (checkpoints/latest.yml)")
+    experiment = build_experiment(args.algo, args.env, args.hyperparams, args.env_kwargs, args.hyperparams_folder)
+    experiment.n_timesteps = stored["n_timesteps"]
+    _append_command(folder)
+    th.set_num_threads(args.torch_threads)
+    env = make_training_env(experiment, args.seed + latest["timesteps"], _monitor_file(folder))
+    model = load_model(algo_class(args.algo), folder / "checkpoints" / latest["model"], env, args.device)
+    if latest.get("replay_buffer"):
+        model.load_replay_buffer(folder / "checkpoints" / latest["replay_buffer"])
+    remaining = experiment.n_timesteps - model.num_timesteps
+    print(f"resuming {folder} at {model.num_timesteps:,} of {experiment.n_timesteps:,} agent-steps")
+    _learn(model, experiment, args, folder, remaining=remaining, reset=False, resumed_at=latest["timesteps"])
+    return folder
+
+
+def load_model(cls: type[BaseAlgorithm], path: str | Path, env: VecEnv, device: str) -> BaseAlgorithm:
+    """``cls.load`` with a clear error for a missing or unreadable checkpoint."""
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"checkpoint {path} does not exist")
+    try:
+        return cls.load(path, env=env, device=device)
+    except ValueError:
+        raise
+    except Exception as err:  # noqa: BLE001 - a corrupt zip surfaces as many exception types
+        raise ValueError(f"checkpoint {path} cannot be loaded as {cls.__name__}: {type(err).__name__}: {err}") from None
+
+
+def _learn(
+    model: BaseAlgorithm,
+    experiment: Experiment,
+    args: TrainArgs,
+    folder: Path,
+    remaining: int,
+    reset: bool,
+    resumed_at: int | None = None,
+) -> None:
+    evaluation = RoundupEvalCallback(
+        args.env, experiment.env_kwargs, folder, args.eval_freq, args.eval_episodes, args.n_eval_envs, verbose=args.verbose
+    )
+    if resumed_at is not None:
+        evaluation.evaluations.truncate(resumed_at)
+        evaluation.last_eval = evaluation.evaluations.rows[-1][0] if evaluation.evaluations.rows else 0
+    checkpoint = ResumableCheckpoint(folder / "checkpoints", args.save_freq, args.save_replay_buffer, verbose=args.verbose)
+    start = time.perf_counter()
+    try:
+        if remaining > 0:
+            model.learn(
+                remaining,
+                callback=CallbackList([evaluation, checkpoint]),
+                reset_num_timesteps=reset,
+                progress_bar=args.progress,
+                tb_log_name=f"{args.algo}_{args.env}",
+            )
+    except KeyboardInterrupt:
+        print(f"\ninterrupted at {model.num_timesteps:,} agent-steps: saving the model and a checkpoint", flush=True)
+        save_model(model, folder / f"{args.env}.zip")
+        checkpoint.save()
+        return
+    checkpoint.save()
+    if not evaluation.evaluations.rows or evaluation.evaluations.rows[-1][0] < model.num_timesteps:
+        evaluation.evaluate()  # the final model always has an evaluation
+    save_model(model, folder / f"{args.env}.zip")
+    print(f"done: {model.num_timesteps:,} agent-steps in {time.perf_counter() - start:.0f} s; saved {folder / args.env}.zip")

@@ -1,0 +1,216 @@
+"""``sb3-roundup train``: hyperparameter files, run folders, and runs that survive Ctrl-C and SIGKILL."""
+
+import importlib.util
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from sb3_roundup import MADDPG
+from sb3_roundup.cli import main
+from sb3_roundup.zoo.hyperparams import build_experiment, parse_overrides
+from sb3_roundup.zoo.models import load_for_scenario
+from sb3_roundup.zoo.train import run_folder_for
+
+#: A short, cheap run: 20-step episodes, 2 arenas, frequent checkpoints and evaluations.
+QUICK = [
+    "--env-kwargs",
+    '{"max_steps": 20}',
+    "-params",
+    "learning_starts:200",
+    "n_envs:2",
+    "batch_size:32",
+    "--eval-episodes",
+    "4",
+    "--eval-freq",
+    "600",
+    "--save-freq",
+    "600",
+]
+
+
+def cli(*args):
+    return [sys.executable, "-m", "sb3_roundup.cli", *args]
+
+
+def test_every_shipped_hyperparameter_block_builds():
+    for algo in ("gcmsa", "maddpg", "td3", "sac", "ddpg", "ppo", "tqc"):
+        for env_id in ("roundup-3v1", "roundup-4v1", "roundup-6v2", "roundup-8v2"):
+            experiment = build_experiment(algo, env_id)
+            assert experiment.n_timesteps >= 1_000_000 and experiment.n_envs >= 1
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        ({"not_a_param": 1}, r"unknown hyperparameter\(s\) \['not_a_param'\] for maddpg; allowed: \[.*'tau'"),
+        ({"learning_rate": "lin_x"}, "learning_rate='lin_x'.*lin_<number>"),
+        ({"policy_kwargs": "dict(net_arch=[64"}, "policy_kwargs=.*cannot be evaluated"),
+        ({"noise_type": "pink"}, r"noise_type='pink' is unknown; allowed: \['normal', 'ornstein-uhlenbeck'\]"),
+        ({"n_envs": 0}, "n_envs=0 is invalid"),
+        ({"env_kwargs": {"n_uavs": 0}}, r"RoundupConfig.n_uavs=0 is invalid"),
+    ],
+)
+def test_bad_hyperparameters_name_the_key(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        build_experiment("maddpg", "roundup-3v1", overrides)
+
+
+def test_params_overrides_and_files(tmp_path):
+    assert parse_overrides(["learning_rate:0.01", "policy_kwargs:dict(net_arch=[8])", "train_freq:[1, step]"]) == {
+        "learning_rate": 0.01,
+        "policy_kwargs": "dict(net_arch=[8])",
+        "train_freq": [1, "step"],
+    }
+    with pytest.raises(ValueError, match="-params 'learning_rate' is malformed"):
+        parse_overrides(["learning_rate"])
+    (tmp_path / "maddpg.yml").write_text("roundup-3v1: {tau: [")
+    with pytest.raises(ValueError, match="maddpg.yml is not valid YAML"):
+        build_experiment("maddpg", "roundup-3v1", folder=tmp_path)
+    (tmp_path / "maddpg.yml").write_text("roundup-9v9: {tau: 0.1}\n")
+    with pytest.raises(ValueError, match=r"unknown env id\(s\) \['roundup-9v9'\]"):
+        build_experiment("maddpg", "roundup-3v1", folder=tmp_path)
+    (tmp_path / "maddpg.yml").write_text("default: {tau: 0.1, n_timesteps: 500}\nroundup-3v1: {tau: 0.2}\n")
+    experiment = build_experiment("maddpg", "roundup-3v1", {"gamma": 0.9}, folder=tmp_path)
+    assert experiment.algo_kwargs == {"tau": 0.2, "gamma": 0.9} and experiment.n_timesteps == 500
+
+
+def test_run_folders_are_numbered_and_never_reused(tmp_path):
+    first = run_folder_for(tmp_path, "gcmsa", "roundup-3v1")
+    (tmp_path / "gcmsa" / "roundup-3v1_7").mkdir()
+    assert first.name == "roundup-3v1_1"
+    assert run_folder_for(tmp_path, "gcmsa", "roundup-3v1").name == "roundup-3v1_8"
+
+
+def test_bad_cli_input_is_one_line_and_a_nonzero_exit(tmp_path, capsys):
+    for argv, message in [
+        (["train", "maddpg", "-f", str(tmp_path), "-params", "bogus:1"], "unknown hyperparameter(s) ['bogus']"),
+        (["train", "maddpg", "--resume", str(tmp_path)], "not a run folder"),
+        (["train", "maddpg", "-i", str(tmp_path / "missing.zip"), "-f", str(tmp_path)], "missing.zip does not exist"),
+    ]:
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv)
+        assert exit_info.value.code == 2
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err
+
+
+def wait_for_checkpoint(folder, at_least, process, timeout=120):
+    latest = folder / "checkpoints" / "latest.yml"
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert process.poll() is None, "training ended before it could be interrupted"
+        if latest.exists() and yaml.safe_load(latest.read_text())["timesteps"] >= at_least:
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"no checkpoint at {at_least} agent-steps within {timeout} s")
+
+
+def test_a_killed_run_resumes_in_place_without_a_seam(tmp_path):
+    args = ["train", "maddpg", "-n", "3600", "-f", str(tmp_path), *QUICK]
+    process = subprocess.Popen(cli(*args), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    folder = tmp_path / "maddpg" / "roundup-3v1_1"
+    wait_for_checkpoint(folder, 1200, process)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    killed_at = yaml.safe_load((folder / "checkpoints" / "latest.yml").read_text())["timesteps"]
+    assert killed_at < 3600 and not (folder / "roundup-3v1.zip").exists()
+
+    done = subprocess.run(cli("train", "maddpg", "--resume", str(folder)), capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert f"resuming {folder} at {killed_at:,}" in done.stdout
+
+    model = MADDPG.load(folder / "roundup-3v1.zip")
+    assert model.num_timesteps >= 3600
+    with np.load(folder / "evaluations.npz") as evaluations:
+        steps = evaluations["timesteps"]
+        assert evaluations["successes"].shape == (len(steps), 4)
+    assert (np.diff(steps) > 0).all() and steps[-1] == model.num_timesteps  # one curve, no repeated points
+    assert (np.diff(steps)[:-1] >= 600).all() and (np.diff(steps)[:-1] < 650).all()  # evenly spaced across the kill
+    latest = yaml.safe_load((folder / "checkpoints" / "latest.yml").read_text())
+    assert latest["timesteps"] == model.num_timesteps
+    buffers = list((folder / "checkpoints").glob("*replay_buffer*"))
+    assert [b.name for b in buffers] == [latest["replay_buffer"]]  # only the newest buffer is kept
+    reloaded = MADDPG.load(folder / "checkpoints" / latest["model"])
+    reloaded.load_replay_buffer(folder / "checkpoints" / latest["replay_buffer"])
+    assert reloaded.replay_buffer.size() * reloaded.replay_buffer.n_envs >= 3600  # the pre-kill data carried on
+    assert len(list(folder.glob("*.monitor.csv"))) == 2 and len((folder / "command.txt").read_text().splitlines()) == 2
+
+
+def test_ctrl_c_saves_the_model_and_a_checkpoint_and_exits_cleanly(tmp_path):
+    args = ["train", "maddpg", "-n", "100000", "-f", str(tmp_path), *QUICK]
+    process = subprocess.Popen(cli(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    folder = tmp_path / "maddpg" / "roundup-3v1_1"
+    wait_for_checkpoint(folder, 600, process)
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 0, err
+    assert "interrupted at" in out
+    model = MADDPG.load(folder / "roundup-3v1.zip")
+    latest = yaml.safe_load((folder / "checkpoints" / "latest.yml").read_text())
+    assert latest["timesteps"] == model.num_timesteps < 100000
+    assert (folder / "checkpoints" / latest["replay_buffer"]).exists()
+    assert os.stat(folder / "roundup-3v1.zip").st_size > 0
+
+
+def test_evaluate_enjoy_compare_and_plot_a_trained_run(tmp_path, capsys):
+    main(["train", "maddpg", "-n", "1200", "-f", str(tmp_path), "--verbose", "0", *QUICK])
+    capsys.readouterr()
+    main(["evaluate", "maddpg", "--folder", str(tmp_path), "-n", "5", "--json", "--env-kwargs", '{"max_steps": 20}'])
+    result = json.loads(capsys.readouterr().out)
+    assert result["episodes"] == 5 and 0.0 <= result["success_rate"] <= 1.0
+    main(["evaluate", "maddpg", "--folder", str(tmp_path), "--load-best", "-n", "3", "--env-kwargs", '{"max_steps": 20}'])
+    assert "maddpg roundup-3v1: success" in capsys.readouterr().out
+    gif = tmp_path / "play.gif"
+    main(["enjoy", "maddpg", "--folder", str(tmp_path), "--load-checkpoint", "600", "--gif", str(gif), "--every", "5"])
+    assert gif.stat().st_size > 0
+    for argv, message in [
+        (["evaluate", "maddpg", "--folder", str(tmp_path), "--env", "roundup-4v1"], "no run of maddpg on roundup-4v1"),
+        (["evaluate", "maddpg", "--folder", str(tmp_path), "--load-checkpoint", "7"], "has checkpoints at [600, 1200]"),
+        (["evaluate", "maddpg", "--load-best"], "give its log folder with --folder"),
+    ]:
+        with pytest.raises(SystemExit):
+            main(argv)
+        assert message in capsys.readouterr().err
+
+    (tmp_path / "bad.zip").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="bad.zip cannot be loaded as MADDPG"):
+        load_for_scenario("maddpg", tmp_path / "bad.zip", "roundup-3v1")
+    with pytest.raises(ValueError, match=r"observation layout"):
+        load_for_scenario("maddpg", tmp_path / "maddpg" / "roundup-3v1_1" / "roundup-3v1.zip", "roundup-6v2")
+
+    if importlib.util.find_spec("onnxruntime") is not None:
+        onnx_file = tmp_path / "actor.onnx"
+        main(["export", "maddpg", "--folder", str(tmp_path), "--onnx", str(onnx_file), "--env-kwargs", '{"max_steps": 20}'])
+        assert onnx_file.stat().st_size > 0 and "wrote" in capsys.readouterr().out
+
+    out = tmp_path / "curves.png"
+    main(["plot", str(tmp_path / "maddpg" / "roundup-3v1_1"), "-o", str(out)])
+    assert (tmp_path / "curves_success.png").exists() and (tmp_path / "curves_team_reward.png").exists()
+    with pytest.raises(SystemExit, match="pass --overwrite"):
+        main(["plot", str(tmp_path / "maddpg" / "roundup-3v1_1"), "-o", str(out)])  # never overwritten silently
+
+
+def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
+    from sb3_roundup.zoo.compare import compare, mean_interval
+
+    kwargs = dict(seeds=2, n_timesteps=480, log_folder=tmp_path, n_episodes=4, eval_freq=240, verbose=0)
+    out, results = compare(["maddpg", "scripted"], "roundup-3v1", **kwargs)
+    assert sorted(p.name for p in (tmp_path / "maddpg").iterdir()) == ["roundup-3v1_1", "roundup-3v1_2"]
+    for name in ("table.md", "results.json", "fig12_team_reward.png", "fig13_success.png"):
+        assert (out / name).stat().st_size > 0, name
+    table = (out / "table.md").read_text()
+    assert "| maddpg | 2 |" in table and "| scripted | 1 |" in table
+    assert [list(c["timesteps"]) for c in results[0].curves] == [[240, 480]] * 2  # the curve points of each seed
+    again, _ = compare(["maddpg"], "roundup-3v1", **kwargs)
+    assert again != out and len(list((tmp_path / "maddpg").iterdir())) == 2  # reused, not retrained
+
+    mean, low, high = mean_interval([0.2, 0.4, 0.9, 0.5])
+    assert low < mean < high and mean == pytest.approx(0.5)
+    assert mean_interval([0.3]) == (0.3, 0.3, 0.3)
