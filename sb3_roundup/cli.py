@@ -132,6 +132,32 @@ def cmd_train(args: argparse.Namespace) -> None:
     if args.resume:
         resume(args.resume, algo=args.algo, env_id=args.env)
         return
+    if args.optimize:
+        from sb3_roundup.zoo.tuning import optimize
+
+        optimize(
+            args.algo,
+            args.env,
+            n_trials=args.n_trials,
+            n_timesteps=args.n_timesteps,
+            n_jobs=args.n_jobs,
+            sampler=args.sampler,
+            pruner=args.pruner,
+            n_evaluations=args.n_evaluations,
+            study_name=args.study_name,
+            storage=args.storage,
+            log_folder=args.log_folder,
+            seed=args.seed,
+            eval_episodes=args.eval_episodes,
+            env_kwargs=_env_kwargs(args),
+            overrides=parse_overrides(args.hyperparams),
+            hyperparams_folder=args.conf_folder,
+            n_startup_trials=args.n_startup_trials,
+            max_total_trials=args.max_total_trials,
+            device=args.device,
+            verbose=args.verbose,
+        )
+        return
     train(
         TrainArgs(
             algo=args.algo,
@@ -189,6 +215,21 @@ def cmd_export(args: argparse.Namespace) -> None:
     model = load_for_scenario(args.algo, path, args.env, env_kwargs)
     written = export_onnx(model, args.onnx, args.opset, scenario=args.env, env_kwargs=env_kwargs or None)
     print(f"wrote {written}: the {args.algo} actor of {path}, one UAV's observation in, its heading rate out")
+
+
+def cmd_ship(args: argparse.Namespace) -> None:
+    """Copy a finished run into zoo/models with its held-out evaluation, curve and card; refresh zoo/benchmark.md."""
+    from sb3_roundup.zoo.shipped import ship, write_benchmark
+
+    target = ship(args.run, args.load_best, args.n_episodes, args.overwrite)
+    print(f"shipped {target}; {write_benchmark()} regenerated")
+
+
+def cmd_benchmark(args: argparse.Namespace) -> None:
+    """Regenerate zoo/benchmark.md from the shipped models' evaluations."""
+    from sb3_roundup.zoo.shipped import write_benchmark
+
+    print(f"wrote {write_benchmark()}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -258,6 +299,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--torch-threads", type=int, default=1, help="torch threads (default 1: two runs share two cores)")
     p.add_argument("--verbose", type=int, default=1, help="0 quiet, 1 progress lines and SB3's training logs")
     p.add_argument("--uuid", action="store_true", help="name the run folder with a unique id instead of the next number")
+    from sb3_roundup.zoo.tuning import PRUNERS, SAMPLERS
+
+    tuning = p.add_argument_group("tuning (Optuna, as rl-zoo's --optimize)")
+    tuning.add_argument("--optimize", "--optimize-hyperparameters", action="store_true", help="run an Optuna study")
+    tuning.add_argument("--n-trials", type=int, default=50, help="trials this worker runs (default 50)")
+    tuning.add_argument("--n-jobs", type=int, default=1, help="trials at once in this process (threads)")
+    tuning.add_argument("--sampler", choices=SAMPLERS, default="tpe", help="default tpe")
+    tuning.add_argument("--pruner", choices=PRUNERS, default="median", help="default median")
+    tuning.add_argument("--n-evaluations", type=int, default=4, help="evaluations per trial, reported for pruning")
+    tuning.add_argument("--n-startup-trials", type=int, default=10, help="random trials before TPE and pruning start")
+    tuning.add_argument("--max-total-trials", type=int, help="stop once the study (all workers) has this many trials")
+    tuning.add_argument("--study-name", help="default ALGO_ENV; the same name on the same storage is the same study")
+    tuning.add_argument(
+        "--storage", help="RDB URL (postgresql://...) or journal file (.log) shared by workers; default a SQLite file"
+    )
     commands["train"] = cmd_train
 
     p = sub.add_parser("compare", help="train and compare algorithms over seeds (the paper's table and Figs. 12-13)")
@@ -278,6 +334,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--env-kwargs", help="the RoundupConfig overrides the model was trained with, as JSON")
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
     commands["export"] = cmd_export
+
+    p = sub.add_parser("ship", help="(developers) ship a finished run as zoo/models/ALGO/ENV with its card")
+    p.add_argument("run", help="the run folder (LOG_FOLDER/ALGO/ENV_N)")
+    p.add_argument("--load-best", action="store_true", help="ship best_model.zip instead of the final model")
+    p.add_argument("-n", "--n-episodes", type=int, default=100, help="held-out episodes of the card's evaluation")
+    p.add_argument("--overwrite", action="store_true", help="replace a shipped model")
+    commands["ship"] = cmd_ship
+
+    p = sub.add_parser("benchmark", help="(developers) regenerate zoo/benchmark.md from the shipped models")
+    commands["benchmark"] = cmd_benchmark
 
     p = sub.add_parser("plot", help="learning curves of run folders")
     p.add_argument("runs", nargs="+", help="run folders (LOG_FOLDER/ALGO/ENV_N)")

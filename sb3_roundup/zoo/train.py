@@ -10,6 +10,7 @@ touched) holds::
     checkpoints/              rl_model_<steps>_steps.zip, the newest replay buffer, latest.yml
     <env>/config.yml          the hyperparameters as read (rl-zoo's name)
     <env>/args.yml            the arguments of the run, which ``--resume`` reads back
+    <env>/sessions.yml        per session (start, each resume): steps trained, wall time, machine
     command.txt               the command line that started the run (and each resume)
 
 ``resume(run_folder)`` continues a run in place from the checkpoint ``checkpoints/latest.yml`` names:
@@ -20,6 +21,8 @@ and checkpoints carry on, so the learning curve has no seam.
 from __future__ import annotations
 
 import dataclasses
+import os
+import platform
 import shlex
 import sys
 import time
@@ -192,6 +195,32 @@ def load_model(cls: type[BaseAlgorithm], path: str | Path, env: VecEnv, device: 
         raise ValueError(f"checkpoint {path} cannot be loaded as {cls.__name__}: {type(err).__name__}: {err}") from None
 
 
+def machine_description() -> str:
+    """The CPU model and core count, for model cards (training speed depends on the machine)."""
+    try:
+        with open("/proc/cpuinfo") as cpuinfo:
+            model = next(line.split(":", 1)[1].strip() for line in cpuinfo if line.startswith("model name"))
+    except (OSError, StopIteration):
+        model = platform.processor() or platform.machine()
+    return f"{model}, {os.cpu_count()} cores"
+
+
+def _record_session(path: Path, steps_from: int, steps_to: int, start: float, args: TrainArgs) -> None:
+    """Append one session's wall time and machine to ``sessions.yml`` (what a model card reports)."""
+    sessions = yaml.safe_load(path.read_text()) if path.exists() else []
+    sessions.append(
+        {
+            "steps_from": int(steps_from),
+            "steps_to": int(steps_to),
+            "wall_seconds": round(time.perf_counter() - start, 1),
+            "machine": machine_description(),
+            "torch_threads": args.torch_threads,
+            "device": args.device,
+        }
+    )
+    _write_yaml(path, sessions)
+
+
 def _learn(
     model: BaseAlgorithm,
     experiment: Experiment,
@@ -208,7 +237,7 @@ def _learn(
         evaluation.evaluations.truncate(resumed_at)
         evaluation.last_eval = evaluation.evaluations.rows[-1][0] if evaluation.evaluations.rows else 0
     checkpoint = ResumableCheckpoint(folder / "checkpoints", args.save_freq, args.save_replay_buffer, verbose=args.verbose)
-    start = time.perf_counter()
+    start, steps_from = time.perf_counter(), model.num_timesteps
     try:
         if remaining > 0:
             model.learn(
@@ -222,8 +251,10 @@ def _learn(
         print(f"\ninterrupted at {model.num_timesteps:,} agent-steps: saving the model and a checkpoint", flush=True)
         save_model(model, folder / f"{args.env}.zip")
         checkpoint.save()
+        _record_session(folder / args.env / "sessions.yml", steps_from, model.num_timesteps, start, args)
         return
     checkpoint.save()
+    _record_session(folder / args.env / "sessions.yml", steps_from, model.num_timesteps, start, args)
     if not evaluation.evaluations.rows or evaluation.evaluations.rows[-1][0] < model.num_timesteps:
         evaluation.evaluate()  # the final model always has an evaluation
     save_model(model, folder / f"{args.env}.zip")

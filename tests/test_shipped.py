@@ -1,0 +1,76 @@
+"""The shipped models: each still fits its scenario and replays its card's evaluation; they load from an
+installed wheel, from outside the checkout."""
+
+import json
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sb3_roundup.evaluation import model_policy, run_episodes
+from sb3_roundup.zoo.models import load_for_scenario
+from sb3_roundup.zoo.shipped import CARD_SEED, load_pretrained, shipped_evaluation, shipped_model_path, shipped_models
+
+#: Episodes of the card's evaluation replayed per model (the first ones, same seeds).
+REPLAYED = 10
+
+
+@pytest.mark.parametrize("algo, env_id", shipped_models())
+def test_a_shipped_model_replays_its_card(algo, env_id):
+    card = shipped_evaluation(algo, env_id)
+    model = load_for_scenario(algo, shipped_model_path(algo, env_id), env_id)  # still fits the observation layout
+    stats = run_episodes(env_id, model_policy(model), REPLAYED, seed=card["seed"])
+    assert card["seed"] == CARD_SEED
+    np.testing.assert_array_equal(stats.success, card["successes"][:REPLAYED])
+    np.testing.assert_allclose(stats.team_reward, card["team_rewards"][:REPLAYED], atol=1e-3)
+    lo, hi = card["success_ci95"]
+    assert lo <= card["success_rate"] <= hi
+
+
+def test_a_missing_model_names_the_shipped_ones():
+    with pytest.raises(ValueError, match=r"no shipped model for gcmsa on roundup-9v9; shipped: "):
+        load_pretrained("gcmsa", "roundup-9v9")
+
+
+def test_load_pretrained_from_an_installed_wheel_outside_the_checkout(tmp_path):
+    """Build the wheel, install it (no editable link) into a fresh venv that borrows this environment's
+    dependencies, and load every shipped model from another directory."""
+    wheels = tmp_path / "wheels"
+    root = Path(__file__).parents[1]
+    build = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(root)],
+        capture_output=True,
+        text=True,
+    )
+    assert build.returncode == 0, build.stderr
+    (wheel,) = wheels.glob("sb3_roundup-*.whl")
+    env = tmp_path / "venv"
+    venv.create(env, with_pip=False)
+    python = env / "bin" / "python"
+    site = subprocess.run([python, "-c", "import site; print(site.getsitepackages()[0])"], capture_output=True, text=True)
+    deps = [p for p in sys.path if p.endswith("site-packages")]
+    (Path(site.stdout.strip()) / "borrowed.pth").write_text("\n".join(deps) + "\n")
+    install = subprocess.run(
+        [sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "-q", str(wheel)],
+        capture_output=True,
+        text=True,
+    )
+    assert install.returncode == 0, install.stderr
+    script = """
+import json, sb3_roundup
+from sb3_roundup.zoo.shipped import load_pretrained, shipped_models, zoo_data
+models = shipped_models()
+loaded = [type(load_pretrained(a, e)).__name__ for a, e in models]
+print(json.dumps({"file": sb3_roundup.__file__, "zoo": str(zoo_data()), "models": models, "loaded": loaded}))
+"""
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    run = subprocess.run([python, "-c", script], capture_output=True, text=True, cwd=outside)
+    assert run.returncode == 0, run.stderr
+    result = json.loads(run.stdout)
+    assert result["file"].startswith(str(env)) and result["zoo"].startswith(str(env))  # the wheel's, not the checkout's
+    assert [tuple(m) for m in result["models"]] == shipped_models()
+    assert len(result["loaded"]) == len(shipped_models())
