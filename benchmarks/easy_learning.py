@@ -10,6 +10,8 @@ over 100 held-out evaluation episodes, with the training wall time. Prints a mar
     python benchmarks/easy_learning.py [--steps 36000] [--seeds 0 1 2]
     python benchmarks/easy_learning.py --curve docs/img/easy-learning.png --seeds 0   # learning curves
     python benchmarks/easy_learning.py --setting full --steps 400000 --seeds 0 --algos GCMSA TD3
+    python benchmarks/easy_learning.py --setting full --steps 400000 --seeds 0 1 2 3 --algos GCMSA \
+        --env-kwargs '{"shaping_detected_only": true}'    # the shaping on detected targets only
 """
 
 from __future__ import annotations
@@ -32,6 +34,16 @@ from sb3_roundup.evaluation import model_policy, run_episodes
 SETTINGS = {"easy": (EASY_SETTING, 4, 2000), "full": ({}, 8, 5000)}
 
 
+#: Variants of the defaults, by name: the decoder, independent critic trunks, the earlier (smaller) sizes.
+VARIANTS = {
+    "GCMSA+decoder": (GCMSA, dict(decoder_coef=1.0)),
+    "GCMSA-independent-trunks": (GCMSA, dict(policy_kwargs=dict(share_critic_trunk=False))),
+    "GCMSA-small": (GCMSA, dict(policy_kwargs=dict(embed_dim=32, net_arch=[64]))),
+    "GCMSA-small-independent-trunks": (GCMSA, dict(policy_kwargs=dict(embed_dim=32, net_arch=[64], share_critic_trunk=False))),
+    "MADDPG-small": (MADDPG, dict(policy_kwargs=dict(net_arch=[64, 64]))),
+}
+
+
 def train(name: str, seed: int, steps: int, setting: str = "easy", extra: dict | None = None):
     overrides, n_envs, learning_starts = SETTINGS[setting]
     overrides = {**overrides, **(extra or {})}
@@ -42,8 +54,9 @@ def train(name: str, seed: int, steps: int, setting: str = "easy", extra: dict |
         model = TD3(
             "MlpPolicy", VecMonitor(env), policy_kwargs=dict(net_arch=[64, 64]), action_noise=noise, tau=0.01, **shared
         )
-    elif name == "GCMSA+decoder":
-        model = GCMSA("MlpPolicy", env, decoder_coef=1.0, **shared)
+    elif name in VARIANTS:
+        cls, kwargs = VARIANTS[name]
+        model = cls("MlpPolicy", env, **kwargs, **shared)
     else:
         model = {"GCMSA": GCMSA, "MADDPG": MADDPG}[name]("MlpPolicy", env, **shared)
     start = time.perf_counter()
@@ -83,7 +96,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=36_000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--algos", nargs="+", default=["GCMSA", "GCMSA+decoder", "MADDPG", "TD3"])
+    parser.add_argument(
+        "--algos", nargs="+", default=["GCMSA", "MADDPG", "TD3"], choices=["GCMSA", "MADDPG", "TD3", *VARIANTS]
+    )
     parser.add_argument("--setting", choices=sorted(SETTINGS), default="easy", help="easy (default) or the full roundup-3v1")
     parser.add_argument(
         "--env-kwargs", type=json.loads, default={}, help="RoundupConfig overrides as JSON, e.g. '{\"reward_angle\": 0.05}'"

@@ -25,6 +25,7 @@ from sb3_roundup.env.config import SCENARIOS, RoundupConfig, make_config
         ("target_wander_speed", 6.0),  # faster than the escape speed
         ("reward_success", -1.0),
         ("n_uavs", 2.5),
+        ("shaping_detected_only", "yes"),
     ],
 )
 def test_invalid_values_name_the_field_and_value(field, value):

@@ -72,11 +72,13 @@ def test_a_lone_uav_on_its_target_scores_the_bound(place):
 @given(
     seed=st.integers(0, 2**31 - 1),
     scenario=st.sampled_from(["roundup-3v1", "roundup-4v1", "roundup-6v2", "roundup-8v2"]),
+    detected_only=st.booleans(),
 )
-def test_terms_are_bounded_and_catching_or_detecting_never_lowers_them(seed, scenario):
-    """Catching a target never lowers anyone's distance term nor its catchers' angle term; detecting one
-    never lowers anyone's distance term. (Others' angle terms may move: their group changes.)"""
-    cfg = make_config(scenario)
+def test_terms_are_bounded_and_catching_or_detecting_never_lowers_them(seed, scenario, detected_only):
+    """Catching a target never lowers anyone's distance term nor its catchers' angle term; with detected-only
+    shaping, detecting one never lowers anyone's distance term. (Others' angle terms may move: their
+    group changes.)"""
+    cfg = make_config(scenario, shaping_detected_only=detected_only)
     rng = np.random.default_rng(seed)
     n, m, L = cfg.n_uavs, cfg.n_targets, cfg.arena_size
     targets = rng.uniform(0, L, (m, 2))
@@ -87,25 +89,30 @@ def test_terms_are_bounded_and_catching_or_detecting_never_lowers_them(seed, sce
     distance, angle = shaping(cfg, uavs, targets, active, known)
     for term in (distance, angle):
         assert ((term >= -1.0 - 1e-12) & (term <= 0.0)).all()
-    focus, reach = focus_targets(uavs[None], targets[None], (active & known)[None])
+    focus, reach = focus_targets(uavs[None], targets[None], (active & known if detected_only else active)[None])
     for j in range(m):
-        if active[j] and known[j]:
+        if active[j] and (known[j] or not detected_only):
             catchers = (focus[0] == j) & np.isfinite(reach[0])
             after = shaping(cfg, uavs, targets, active & (np.arange(m) != j), known)
             assert (after[0] >= distance - 1e-12).all()
             assert (after[1][catchers] >= angle[catchers] - 1e-12).all()
-        if not known[j]:
+        if not known[j] and detected_only:
             after = shaping(cfg, uavs, targets, active, known | (np.arange(m) == j))
             assert (after[0] >= distance - 1e-12).all()
 
 
-def test_the_shaping_ignores_where_an_undetected_target_is():
+def test_detected_only_shaping_ignores_where_an_undetected_target_is():
     uavs = [[300.0, 300.0], [600.0, 300.0], [300.0, 600.0]]
-    here = shaping(CFG, uavs, [[2000.0, 2000.0]], known=[False])
-    there = shaping(CFG, uavs, [[700.0, 700.0]], known=[False])
+    detected_only = CFG.replace(shaping_detected_only=True)
+    here = shaping(detected_only, uavs, [[2000.0, 2000.0]], known=[False])
+    there = shaping(detected_only, uavs, [[700.0, 700.0]], known=[False])
     for a, b in zip(here, there, strict=True):
         np.testing.assert_array_equal(a, b)
         assert (a == -1.0).all()  # an undetected target counts as not begun
+    # By default the shaping pulls towards the true position, detected or not.
+    far, near = shaping(CFG, uavs, [[2000.0, 2000.0]], known=[False]), shaping(CFG, uavs, [[700.0, 700.0]], known=[False])
+    assert (near[0] > far[0]).all()
+    np.testing.assert_array_equal(near[0], shaping(CFG, uavs, [[700.0, 700.0]], known=[True])[0])
 
 
 @pytest.mark.parametrize("scenario", ["roundup-6v2", "roundup-8v2"])

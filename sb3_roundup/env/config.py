@@ -51,6 +51,10 @@ class RoundupConfig:
     :param reward_boundary: delta of Eq. 19, the weight of the boundary penalty r_bou (Eq. 17).
     :param reward_collision: penalty per step for touching an obstacle or another UAV.
     :param reward_success: team reward for each target rounded up (the flag * 10 of Eq. 18-19).
+    :param shaping_detected_only: compute the distance and angle terms from detected targets only
+        (what the observations show; an undetected target then counts as not begun). Off by default:
+        on the full roundup-3v1 GCMSA learned better with the shaping on every target's true position
+        (0.91 against 0.79 mean success over 4 seeds at 400k agent-steps; docs/environment.md).
     """
 
     arena_size: float = 2500.0
@@ -81,6 +85,7 @@ class RoundupConfig:
     reward_boundary: float = 0.5
     reward_collision: float = 0.5
     reward_success: float = 10.0
+    shaping_detected_only: bool = False
 
     def __post_init__(self) -> None:
         if self.interception_radius is None:
@@ -138,6 +143,8 @@ class RoundupConfig:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 fail(name, "must be a finite number >= 0")
+        if not isinstance(self.shaping_detected_only, bool):
+            fail("shaping_detected_only", "must be true or false")
         if self.n_uavs < self.min_encirclers:
             fail("n_uavs", f"must be >= min_encirclers={self.min_encirclers}")
         if self.perception_range >= self.detection_range:

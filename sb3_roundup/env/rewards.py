@@ -4,17 +4,19 @@ Every term lies in [-1, 0] (the success bonus aside), then is weighted by the co
 ``RoundupConfig`` (alpha, beta, gamma, delta of Eq. 19).
 
 **What the distance and angle terms score.** Each UAV works on its *focus*: the nearest target
-that the team has detected and not yet caught. The two terms are means over the M targets:
+not yet caught (with ``shaping_detected_only``: the nearest detected one). The two terms are
+means over the M targets:
 
 * a caught target scores 0 (its job is done: the best value);
-* an uncaught target that is not the UAV's focus, detected or not, scores -1 (the worst value);
+* an uncaught target that is not the UAV's focus scores -1 (the worst value);
 * the focus scores what the UAV actually achieves on it, in [-1, 0].
 
-So catching a target never lowers any UAV's shaping (the caught target goes to the best value,
-and a UAV that moves its focus on to another target moves that target up from the worst value),
-and neither does detecting one. The terms use only what the team knows: positions of detected
-targets, the UAVs' own positions, the caught flags, all of which are in the joint observation
-the centralised critics see; before detection nothing pulls a UAV towards a target it cannot see.
+So catching a target never lowers a UAV's distance term, nor its catchers' angle terms (the caught
+target goes to the best value, and a UAV that moves its focus on to another target moves that
+target up from the worst value). By default the terms use every target's true position, before
+any UAV has detected it: a training signal the centralised critics cannot see (their
+observations hold zeros for an undetected target); ``shaping_detected_only`` restricts them to
+what the team knows, which learned worse on the full task (docs/environment.md).
 
 * r_d (Eq. 14) on the focus at distance d: 0 within the capture distance c,
   ``-0.5 (d - c) / (D_a - c)`` out to the detection range D_a, and
@@ -128,13 +130,13 @@ def compute_rewards(
     """Per-UAV rewards ``(B, N)`` and the unweighted terms that make them up.
 
     :param active: ``(B, M)`` targets not caught before this step (those the UAVs pursue).
-    :param known: ``(B, M)`` targets the team has detected.
+    :param known: ``(B, M)`` targets the team has detected (used with ``cfg.shaping_detected_only``).
     :param newly_caught: ``(B, M)`` targets rounded up on this step.
     :param collided: ``(B, N)`` UAVs that touched an obstacle or another UAV on this step.
     """
     n_arenas, n_uavs = uav_pos.shape[:2]
     n_targets = target_pos.shape[1]
-    pursued = active & known
+    pursued = active & known if cfg.shaping_detected_only else active
     focus, dist = focus_targets(uav_pos, target_pos, pursued)
     has_focus = np.isfinite(dist)
     focus_pos = target_pos[np.arange(n_arenas)[:, None], focus]  # (B, N, 2)
