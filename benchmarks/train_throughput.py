@@ -4,7 +4,8 @@ time goes. Writes the tables into ``BENCHMARKS.md`` between the ``train-throughp
 
 Same hyperparameters where they apply: learning rate 1e-3, batch 256, one gradient step per
 VecEnv step (24 agent-steps), 1000 agent-steps of warm-up, gamma 0.95, TD3-style twin critics,
-target smoothing and policy delay 2 for all three; TD3 and MADDPG use [64, 64] MLPs.
+target smoothing and policy delay 2 for all three; GCMSA and MADDPG at their default sizes (critics of
+about the same parameter count, benchmarks/model_sizes.py), TD3 with [64, 64] MLPs.
 
     python benchmarks/train_throughput.py            # full run, updates BENCHMARKS.md
     python benchmarks/train_throughput.py --quick    # short smoke run, prints only
@@ -36,7 +37,7 @@ def build(name: str, n_envs: int):
         noise = NormalActionNoise(np.zeros(1), 0.1 * np.ones(1))
         return TD3("MlpPolicy", VecMonitor(env), policy_kwargs=dict(net_arch=[64, 64]), action_noise=noise, tau=0.01, **SHARED)
     if name == "MADDPG":
-        return MADDPG("MlpPolicy", env, policy_kwargs=dict(net_arch=[64, 64]), **SHARED)
+        return MADDPG("MlpPolicy", env, **SHARED)  # the default [192, 192]: a critic the size of GCMSA's
     return GCMSA("MlpPolicy", env, **SHARED)
 
 

@@ -2,7 +2,17 @@
 
 from sb3_roundup.algorithms import GCMSA, MADDPG
 from sb3_roundup.env import RoundupConfig, make_config, make_vec_env, parallel_env
+from sb3_roundup.zoo.shipped import load_pretrained
 
 __version__ = "0.1.0"
 
-__all__ = ["GCMSA", "MADDPG", "RoundupConfig", "make_config", "make_vec_env", "parallel_env", "__version__"]
+__all__ = [
+    "GCMSA",
+    "MADDPG",
+    "RoundupConfig",
+    "load_pretrained",
+    "make_config",
+    "make_vec_env",
+    "parallel_env",
+    "__version__",
+]

@@ -1,4 +1,4 @@
-"""The ``sb3-roundup`` command line: ``list``, ``enjoy``, ``evaluate``, ``train``, ``compare`` and ``plot``.
+"""The ``sb3-roundup`` command line: list, enjoy, evaluate, train (--resume, --optimize), compare, plot, export, ship.
 
 Each sub-command is one function ``cmd_<name>(args)`` registered in :func:`build_parser`, so new
 sub-commands plug in without touching the others.

@@ -61,7 +61,8 @@ def test_load_pretrained_from_an_installed_wheel_outside_the_checkout(tmp_path):
     assert install.returncode == 0, install.stderr
     script = """
 import json, sb3_roundup
-from sb3_roundup.zoo.shipped import load_pretrained, shipped_models, zoo_data
+from sb3_roundup import load_pretrained
+from sb3_roundup.zoo.shipped import shipped_models, zoo_data
 models = shipped_models()
 loaded = [type(load_pretrained(a, e)).__name__ for a, e in models]
 print(json.dumps({"file": sb3_roundup.__file__, "zoo": str(zoo_data()), "models": models, "loaded": loaded}))
