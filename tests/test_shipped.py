@@ -1,5 +1,5 @@
-"""The shipped models: each still fits its scenario and replays its card's evaluation; they load from an
-installed wheel, from outside the checkout."""
+"""The shipped models: each still fits its scenario and replays its card's evaluation exactly; they load
+from an installed wheel, from outside the checkout."""
 
 import json
 import subprocess
@@ -14,20 +14,20 @@ from sb3_roundup.evaluation import model_policy, run_episodes
 from sb3_roundup.zoo.models import load_for_scenario
 from sb3_roundup.zoo.shipped import CARD_SEED, load_pretrained, shipped_evaluation, shipped_model_path, shipped_models
 
-#: Episodes of the card's evaluation replayed per model (the first ones, same seeds).
-REPLAYED = 10
-
 
 @pytest.mark.parametrize("algo, env_id", shipped_models())
 def test_a_shipped_model_replays_its_card(algo, env_id):
+    """The card's episodes, played again in one batch as the card played them (well under a second):
+    the same outcome in every episode, so the score is the card's. Fewer episodes in a batch would
+    change the batched matrix products in their last bits, and a long episode can drift apart."""
     card = shipped_evaluation(algo, env_id)
     model = load_for_scenario(algo, shipped_model_path(algo, env_id), env_id)  # still fits the observation layout
-    stats = run_episodes(env_id, model_policy(model), REPLAYED, seed=card["seed"])
+    stats = run_episodes(env_id, model_policy(model), card["episodes"], seed=card["seed"])
     assert card["seed"] == CARD_SEED
-    np.testing.assert_array_equal(stats.success, card["successes"][:REPLAYED])
-    np.testing.assert_allclose(stats.team_reward, card["team_rewards"][:REPLAYED], atol=1e-3)
+    np.testing.assert_array_equal(stats.success, card["successes"])
+    np.testing.assert_allclose(stats.team_reward, card["team_rewards"], atol=1e-2)
     lo, hi = card["success_ci95"]
-    assert lo <= card["success_rate"] <= hi
+    assert lo <= stats.success_rate <= hi and stats.success_rate == pytest.approx(card["success_rate"])
 
 
 def test_a_missing_model_names_the_shipped_ones():

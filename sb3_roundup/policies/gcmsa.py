@@ -190,7 +190,7 @@ class GCMSAPolicy(CentralisedPolicy):
     """The GCMSA actor (OBI, MSA, MIP) and centralised attention critic, with goal cognitions.
 
     :param embed_dim: size of the entity embeddings and attention values (Eq. 20-21). Default 64
-        (with ``net_arch=[128]``: 0.88 mean success on the easy setting over 4 seeds, against 0.57 at
+        (with ``net_arch=[128]``: 0.88 mean success on the easy setting over 4 seeds, against 0.60 at
         32 / [64]; docs/algorithms.md).
     :param n_heads: K, attention heads (Eq. 21).
     :param net_arch: hidden layers of the MIP head, the Q heads and the cognition heads (default [128]).
