@@ -25,7 +25,7 @@ from sb3_roundup.env.config import make_config
 from sb3_roundup.evaluation import model_policy, random_policy, run_episodes
 from sb3_roundup.zoo.algos import ALGOS
 from sb3_roundup.zoo.models import load_for_scenario, run_folders
-from sb3_roundup.zoo.train import TrainArgs, train
+from sb3_roundup.zoo.train import TrainArgs, run_folder_for, train
 
 #: Episode k of every comparison is seeded with HELDOUT_SEED + k: apart from the training arenas
 #: (seed + k) and from the training-time evaluations (callbacks.EVAL_SEED + k).
@@ -142,22 +142,10 @@ def compare(
             if verbose:
                 print(f"{algo} seed {seed}: success {episodes.success_rate:.2f} on {n_episodes} held-out episodes")
         results.append(result)
-    out = _output_folder(log_folder, env_id)
+    out = run_folder_for(log_folder, "compare", env_id)
     _write_table(out, env_id, results, n_episodes)
     _write_figures(out, env_id, results)
     return out, results
-
-
-def _output_folder(log_folder: Path, env_id: str) -> Path:
-    parent = log_folder / "compare"
-    parent.mkdir(parents=True, exist_ok=True)
-    number = 1
-    while True:
-        try:
-            (parent / f"{env_id}_{number}").mkdir()
-            return parent / f"{env_id}_{number}"
-        except FileExistsError:
-            number += 1
 
 
 def table_rows(results: list[AlgoResult]) -> list[dict[str, Any]]:

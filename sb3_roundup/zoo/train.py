@@ -41,6 +41,7 @@ from sb3_roundup.env.vec_env import make_vec_env
 from sb3_roundup.zoo.algos import algo_class
 from sb3_roundup.zoo.callbacks import ResumableCheckpoint, RoundupEvalCallback, read_latest, save_model
 from sb3_roundup.zoo.hyperparams import Experiment, build_experiment
+from sb3_roundup.zoo.models import run_folders
 
 
 @dataclass
@@ -88,8 +89,7 @@ def run_folder_for(log_folder: str | Path, algo: str, env_id: str, uuid: bool = 
         folder = parent / f"{env_id}_{uuid_module.uuid4().hex[:12]}"
         folder.mkdir()
         return folder
-    taken = [int(p.name.rsplit("_", 1)[1]) for p in parent.glob(f"{env_id}_*") if p.name.rsplit("_", 1)[1].isdigit()]
-    number = max(taken, default=0) + 1
+    number = max(run_folders(log_folder, algo, env_id), default=0) + 1
     while True:  # mkdir without exist_ok: two runs started at once never share a folder
         try:
             folder = parent / f"{env_id}_{number}"
