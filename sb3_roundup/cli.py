@@ -232,8 +232,15 @@ def cmd_benchmark(args: argparse.Namespace) -> None:
     print(f"wrote {write_benchmark()}")
 
 
+class OneLineErrors(argparse.ArgumentParser):
+    """Bad arguments are one line (what is wrong and what is allowed) and exit status 2; ``-h`` shows usage."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="sb3-roundup", description="UAV swarm roundup with Stable-Baselines3.")
+    parser = OneLineErrors(prog="sb3-roundup", description="UAV swarm roundup with Stable-Baselines3.")
     sub = parser.add_subparsers(dest="command", required=True)
     commands: dict[str, Callable[[argparse.Namespace], None]] = {}
 
