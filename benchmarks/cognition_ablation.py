@@ -1,13 +1,16 @@
-"""Does the goal cognition collapse? GCMSA with and without the target decoder, on the easy setting.
+"""Is GCMSA's goal cognition alive, and what do its consistency losses do? Variants of GCMSA, same
+budget and seeds, on the easy setting or (``--setting full``) the full roundup-3v1 preset.
 
-The KL terms (TCD, SCD, local TCD) are all minimised by giving every agent the same constant
-latent. ``train/latent_spread`` (the standard deviation of the global cognition's mean across a
-batch, averaged over latent dimensions) tells whether the latent still varies with the state.
-This trains GCMSA twice, with the decoder that reads the target tokens back from the global
-cognition (``decoder_coef=1``) and without it (``decoder_coef=0``), and reports the spread and the
-success rate. Prints a markdown table; ``docs/algorithms.md`` quotes it.
+Each variant trains as ``benchmarks/easy_learning.py`` trains it (same arenas, warm-up, rate and
+discount) and reports the success rate over 100 evaluation episodes with the cognition metrics
+logged at the end of training: ``train/latent_spread`` (the standard deviation across a batch of the
+global cognition's mean, averaged over latent dimensions: near 0 means one constant latent),
+critic TCD, SCD and local TCD (Eq. 26, 29, 30). Prints a markdown table; ``docs/algorithms.md``
+quotes it.
 
-    python benchmarks/cognition_ablation.py [--steps 60000] [--seeds 0 1]
+    python benchmarks/cognition_ablation.py [--steps 36000] [--seeds 0 1 2]
+    python benchmarks/cognition_ablation.py --setting full --steps 400000 --seeds 0 1 \\
+        --variants GCMSA GCMSA-no-consistency
 """
 
 from __future__ import annotations
@@ -17,47 +20,48 @@ import sys
 
 import numpy as np
 import torch as th
+from easy_learning import SETTINGS, VARIANTS, train
 
-from sb3_roundup import GCMSA, make_vec_env
-from sb3_roundup.env.config import EASY_SETTING
 from sb3_roundup.evaluation import model_policy, run_episodes
 
-EASY_SCENARIO = "roundup-3v1"
+#: The cognition variants of easy_learning.VARIANTS, and the default GCMSA.
+COGNITION_VARIANTS = [
+    "GCMSA",
+    "GCMSA-no-consistency",
+    "GCMSA-sampling",
+    "GCMSA-sampling-no-consistency",
+    "GCMSA-off-path",
+    "GCMSA+decoder",
+]
+METRICS = ("latent_spread", "tcd_loss", "scd_loss", "local_tcd_loss")
 
 
-def run(decoder: bool, seed: int, steps: int) -> tuple[float, float, float]:
-    env = make_vec_env(EASY_SCENARIO, n_envs=4, seed=seed, **EASY_SETTING)
-    model = GCMSA(
-        "MlpPolicy",
-        env,
-        seed=seed,
-        learning_starts=2000,
-        decoder_coef=1.0 if decoder else 0.0,
-    )
-    model.learn(steps)
-    spread = model.logger.name_to_value["train/latent_spread"]
-    tcd = model.logger.name_to_value["train/tcd_loss"]
-    success = run_episodes(EASY_SCENARIO, model_policy(model), 100, seed=50_000, **EASY_SETTING).success_rate
-    return spread, tcd, success
+def run(name: str, seed: int, steps: int, setting: str) -> tuple[float, ...]:
+    model, _ = train(name, seed, steps, setting)
+    logged = model.logger.name_to_value
+    success = run_episodes("roundup-3v1", model_policy(model), 100, seed=50_000, **SETTINGS[setting][0]).success_rate
+    return (success, *(logged[f"train/{key}"] for key in METRICS))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=int, default=60_000)
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--steps", type=int, default=36_000)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--setting", choices=sorted(SETTINGS), default="easy")
+    parser.add_argument("--variants", nargs="+", default=COGNITION_VARIANTS, choices=["GCMSA", *VARIANTS])
     args = parser.parse_args()
     th.set_num_threads(1)
-    rows = []
-    for decoder in (True, False):
-        results = np.array([run(decoder, seed, args.steps) for seed in args.seeds])
-        print(f"decoder={decoder}: {results.tolist()}", file=sys.stderr)
-        rows.append((decoder, *results.mean(axis=0)))
     print(
-        f"| decoder | latent spread | critic TCD | success (100 episodes) |  ({args.steps:,} agent-steps, seeds {args.seeds})"
+        f"| variant | success per seed | mean success | latent spread | critic TCD | SCD | local TCD | "
+        f"({args.setting}, {args.steps:,} agent-steps)"
     )
-    print("|---|---:|---:|---:|")
-    for decoder, spread, tcd, success in rows:
-        print(f"| {'on' if decoder else 'off'} | {spread:.3f} | {tcd:.4f} | {success:.2f} |")
+    print("|---|---|---:|---:|---:|---:|---:|")
+    for name in args.variants:
+        results = np.array([run(name, seed, args.steps, args.setting) for seed in args.seeds])
+        print(f"{name}: {results.tolist()}", file=sys.stderr)
+        per_seed = " / ".join(f"{s:.2f}" for s in results[:, 0])
+        means = results.mean(axis=0)
+        print(f"| {name} | {per_seed} | {means[0]:.2f} | " + " | ".join(f"{m:.4f}" for m in means[1:]) + " |", flush=True)
 
 
 if __name__ == "__main__":

@@ -192,9 +192,16 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
 
 def cmd_plot(args: argparse.Namespace) -> None:
-    """Learning curves (success and team reward over training) of any runs."""
+    """Learning curves (success and team reward over training) of any runs, or with ``--metrics`` the
+    logged training metrics."""
     from sb3_roundup.zoo.compare import plot_paths, plot_runs
 
+    if args.metrics is not None:
+        from sb3_roundup.zoo.training_log import COGNITION_METRICS, plot_metrics
+
+        _check_new_file(args.output, args.overwrite)
+        print(f"wrote {plot_metrics(args.runs, args.metrics or list(COGNITION_METRICS), args.output)}")
+        return
     for path in plot_paths(args.output):
         _check_new_file(str(path), args.overwrite)
     success, reward = plot_runs(args.runs, args.output)
@@ -355,6 +362,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plot", help="learning curves of run folders")
     p.add_argument("runs", nargs="+", help="run folders (LOG_FOLDER/ALGO/ENV_N)")
     p.add_argument("-o", "--output", default="curves.png", help="writes OUTPUT_success.png and OUTPUT_team_reward.png")
+    p.add_argument(
+        "--metrics",
+        nargs="*",
+        help="instead, plot these logged metrics into OUTPUT (bare --metrics: GCMSA's cognition metrics, "
+        "train/latent_spread train/tcd_loss train/scd_loss train/local_tcd_loss)",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
     commands["plot"] = cmd_plot
 

@@ -26,6 +26,7 @@ def joint_batch(scenario, arenas=6, seed=0):
 CRITICS = {
     "GCMSA": (GCMSA, {}),
     "GCMSA-independent-trunks": (GCMSA, dict(policy_kwargs=dict(share_critic_trunk=False))),
+    "GCMSA-cognition-off-path": (GCMSA, dict(policy_kwargs=dict(cognition_on_path=False))),
     "MADDPG": (MADDPG, {}),
 }
 
@@ -35,7 +36,9 @@ CRITICS = {
 def test_permuting_the_agents_permutes_the_q_values(name, scenario):
     env, obs, actions = joint_batch(scenario)
     algo, kwargs = CRITICS[name]
-    critic = algo("MlpPolicy", env, seed=0, **kwargs).critic
+    model = algo("MlpPolicy", env, seed=0, **kwargs)
+    model.policy.set_training_mode(False)  # the Q heads read the cognition's mean, not a sample
+    critic = model.critic
     perm = th.as_tensor(np.random.default_rng(1).permutation(obs.shape[1]))
     with th.no_grad():
         q = critic(obs, actions, extras=False).q_values
@@ -53,6 +56,7 @@ def test_own_action_q_matches_the_full_joint_evaluation(name, scenario):
     env, obs, actions = joint_batch(scenario)
     algo, kwargs = CRITICS[name]
     model = algo("MlpPolicy", env, seed=0, **kwargs)
+    model.policy.set_training_mode(False)
     with th.no_grad():
         own = model.actor(obs).actions
         fast = model.critic.q_with_own_action(obs, actions, own)

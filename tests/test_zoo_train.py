@@ -17,6 +17,7 @@ from sb3_roundup.cli import main
 from sb3_roundup.zoo.hyperparams import build_experiment, parse_overrides
 from sb3_roundup.zoo.models import load_for_scenario
 from sb3_roundup.zoo.train import run_folder_for
+from sb3_roundup.zoo.training_log import read_training_log
 
 #: A short, cheap run: 20-step episodes, 2 arenas, frequent checkpoints and evaluations.
 QUICK = [
@@ -143,6 +144,10 @@ def test_a_killed_run_resumes_in_place_without_a_seam(tmp_path):
     reloaded.load_replay_buffer(folder / "checkpoints" / latest["replay_buffer"])
     assert reloaded.replay_buffer.size() * reloaded.replay_buffer.n_envs >= 3600  # the pre-kill data carried on
     assert len(list(folder.glob("*.monitor.csv"))) == 2 and len((folder / "command.txt").read_text().splitlines()) == 2
+    assert sorted(p.name for p in folder.glob("*.progress.csv")) == ["0.progress.csv", "1.progress.csv"]
+    log = read_training_log(folder)  # the resumed session's rows follow the killed one's
+    steps = log["time/total_timesteps"]
+    assert steps[-1] >= 3600 and not np.isnan(log["train/td_loss"]).all()
 
 
 def test_ctrl_c_saves_the_model_and_a_checkpoint_and_exits_cleanly(tmp_path):
@@ -216,3 +221,27 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     mean, low, high = mean_interval([0.2, 0.4, 0.9, 0.5])
     assert low < mean < high and mean == pytest.approx(0.5)
     assert mean_interval([0.3]) == (0.3, 0.3, 0.3)
+
+
+def test_gcmsa_logs_its_cognition_metrics_and_plot_draws_them(tmp_path, capsys):
+    main(["train", "gcmsa", "-n", "1200", "-f", str(tmp_path), "--verbose", "0", *QUICK])
+    run = tmp_path / "gcmsa" / "roundup-3v1_1"
+    log = read_training_log(run)
+    spread = log["train/latent_spread"][~np.isnan(log["train/latent_spread"])]
+    assert len(spread) > 0 and (spread > 0).all()
+    out = tmp_path / "cognition.png"
+    main(["plot", str(run), "--metrics", "-o", str(out)])
+    assert out.stat().st_size > 0 and f"wrote {out}" in capsys.readouterr().out
+    main(["train", "maddpg", "-n", "600", "-f", str(tmp_path), "--verbose", "0", *QUICK])
+    with pytest.raises(SystemExit):
+        main(
+            [
+                "plot",
+                str(tmp_path / "maddpg" / "roundup-3v1_1"),
+                "--metrics",
+                "train/latent_spread",
+                "-o",
+                str(out.with_stem("m")),
+            ]
+        )
+    assert "logged no ['train/latent_spread']" in capsys.readouterr().err

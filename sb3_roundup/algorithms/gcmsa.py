@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+import io
+import pathlib
+from typing import Any, ClassVar, TypeVar
 
 import torch as th
 import torch.nn.functional as F
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.save_util import load_from_zip_file
 
 from sb3_roundup.algorithms.base import CentralisedOffPolicyAlgorithm
 from sb3_roundup.algorithms.joint_buffer import JointReplayBufferSamples
 from sb3_roundup.policies.base import ActorOutput, CriticOutput
 from sb3_roundup.policies.distributions import kl_divergence, pairwise_kl
 from sb3_roundup.policies.gcmsa import GCMSAPolicy
+
+SelfGCMSA = TypeVar("SelfGCMSA", bound="GCMSA")
 
 
 class GCMSA(CentralisedOffPolicyAlgorithm):
@@ -49,7 +54,8 @@ class GCMSA(CentralisedOffPolicyAlgorithm):
         ``max_grad_norm``, ``stats_window_size``, ``tensorboard_log``, ``policy_kwargs``, ``verbose``,
         ``seed``, ``device``. ``policy_kwargs`` takes ``n_critics`` (1 and ``target_policy_noise=0``
         give the paper's MADDPG-style critic), ``embed_dim``, ``n_heads``, ``net_arch``,
-        ``latent_dim``, ``cognition_decoder``.
+        ``latent_dim``, ``cognition_decoder``, ``share_critic_trunk``, ``cognition_on_path``,
+        ``cognition_sampling`` (:class:`~sb3_roundup.policies.gcmsa.GCMSAPolicy`).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": GCMSAPolicy, "GCMSAPolicy": GCMSAPolicy}
@@ -72,9 +78,28 @@ class GCMSA(CentralisedOffPolicyAlgorithm):
         self.alpha, self.lambda_scd, self.beta, self.decoder_coef = alpha, lambda_scd, beta, decoder_coef
         policy_kwargs = dict(kwargs.pop("policy_kwargs", None) or {})
         policy_kwargs.setdefault("cognition_decoder", decoder_coef > 0)  # build the decoder only if it is trained
+        # Saved with every model, so that a checkpoint without it is known to be from before the option.
+        policy_kwargs.setdefault("cognition_on_path", True)
         if decoder_coef > 0 and not policy_kwargs["cognition_decoder"]:
             raise ValueError(f"decoder_coef={decoder_coef} needs policy_kwargs cognition_decoder=True")
         super().__init__(policy, env, policy_kwargs=policy_kwargs, _init_setup_model=_init_setup_model, **kwargs)
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfGCMSA],
+        path: str | pathlib.Path | io.BufferedIOBase,
+        *args: Any,
+        custom_objects: dict[str, Any] | None = None,
+        **kwargs: Any,
+    ) -> SelfGCMSA:
+        """:meth:`CentralisedOffPolicyAlgorithm.load`; a checkpoint saved before ``cognition_on_path``
+        existed (sb3-roundup 0.1) loads as it was trained, with the cognition off the decision path."""
+        if not isinstance(path, io.BufferedIOBase):
+            data, _, _ = load_from_zip_file(path, device="cpu", custom_objects=custom_objects)
+            saved = dict((data or {}).get("policy_kwargs") or {})
+            if "cognition_on_path" not in saved:
+                custom_objects = {**(custom_objects or {}), "policy_kwargs": {**saved, "cognition_on_path": False}}
+        return super().load(path, *args, custom_objects=custom_objects, **kwargs)  # type: ignore[return-value]
 
     def _extra_critic_loss(
         self, data: JointReplayBufferSamples, output: CriticOutput, logs: dict[str, list[float]]

@@ -7,18 +7,23 @@ Actor, the local perspective (Eq. 20-22, Fig. 6):
   embedding is h_{-g}.
 * MSA: K-head soft attention with h_{-g} as query over the target, teammate and obstacle
   embeddings, masked where a target is not yet known (Eq. 20-21), gives the context x_i.
-* MIP: a fully connected head maps [h_{-g}, x_i] to the heading rate (Eq. 22).
 * The local goal cognition q(g | o_i) is a diagonal Gaussian computed from [h_{-g}, x_i].
+* MIP: a fully connected head maps [h_{-g}, g_i] to the heading rate (Eq. 22), where g_i is the
+  mean of q(g | o_i) (with ``cognition_sampling``, a reparameterised sample of it while training).
+  The attention's context reaches the action only through the cognition, so the cognition must
+  carry what the UAV needs to know about targets and teammates, and the consistency losses shape
+  what it does. (``cognition_on_path=False`` gives the head [h_{-g}, x_i] and leaves the
+  cognition a side output, as in sb3-roundup 0.1.)
 
 Critic, the global perspective (Eq. 23-24): each agent k's (o_k, a_k) is encoded; agent i's
 encoding attends over the other agents' encodings (as in MAAC) and over its target embeddings
-(Eq. 23); Q_i is a fully connected head on [e_i, agents' context, targets' context, a_i] (Eq. 24),
-with shared parameters for every i. Each (o_k, a_k) is encoded by two layers and a_i also enters
-the Q head directly: with a single ReLU layer Q_i was near-monotone in a_i and the actor saturated.
-The global goal cognition p(g | o, a) is a diagonal Gaussian from
-the same features, and an optional decoder reads the agent's target tokens back from a sample of
-it (the p(s_t | g_t) of Eq. 25), which keeps the KL terms from collapsing every latent to one
-constant.
+(Eq. 23); the global goal cognition p(g | o, a) is a diagonal Gaussian from [e_i, agents' context,
+targets' context], and Q_i is a fully connected head on [e_i, g_i, a_i] (Eq. 24), g_i the mean of
+p(g | o, a) (or a sample, as the actor's), with shared parameters for every i (with
+``cognition_on_path=False``: on [e_i, agents' context, targets' context, a_i]). Each (o_k, a_k) is
+encoded by two layers and a_i also enters the Q head directly: with a single ReLU layer Q_i was
+near-monotone in a_i and the actor saturated. An optional decoder reads the agent's target tokens
+back from a sample of the global cognition (the p(s_t | g_t) of Eq. 25).
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from torch import nn
 from sb3_roundup.env.observation import ObservationLayout
 from sb3_roundup.policies.attention import SoftAttention, attention_entropy
 from sb3_roundup.policies.base import ActorOutput, CentralisedPolicy, CriticOutput, mlp
-from sb3_roundup.policies.distributions import GaussianHead
+from sb3_roundup.policies.distributions import Gaussian, GaussianHead
 
 
 class EntityEncoder(nn.Module):
@@ -71,26 +76,51 @@ class EntityEncoder(nn.Module):
         return self.own(obs[..., self.own_index]), tokens, extended[..., self.visible_index] > 0.5
 
 
+def acting_latent(cognition: Gaussian, sample: bool) -> th.Tensor:
+    """The latent a network acts on: the cognition's mean, or a reparameterised sample of it."""
+    return cognition.rsample() if sample else cognition.mean
+
+
 class GCMSAActor(nn.Module):
-    """OBI -> MSA -> MIP, plus the local goal cognition q(g | o_i)."""
+    """OBI -> MSA -> local goal cognition q(g | o_i) -> MIP (``on_path``), or OBI -> MSA -> MIP with
+    the cognition beside it."""
 
     def __init__(
-        self, layout: ObservationLayout, action_dim: int, embed_dim: int, n_heads: int, hidden: list[int], latent_dim: int
+        self,
+        layout: ObservationLayout,
+        action_dim: int,
+        embed_dim: int,
+        n_heads: int,
+        hidden: list[int],
+        latent_dim: int,
+        on_path: bool = True,
+        sampling: bool = False,
     ) -> None:
         super().__init__()
+        self.on_path, self.sampling = on_path, sampling
         self.encoder = EntityEncoder(layout, embed_dim)
         self.attention = SoftAttention(embed_dim, embed_dim, embed_dim, n_heads)
-        self.mip = nn.Sequential(mlp(2 * embed_dim, hidden, action_dim), nn.Tanh())
         self.cognition = GaussianHead(2 * embed_dim, latent_dim, hidden[-1] if hidden else embed_dim)
+        self.mip = nn.Sequential(mlp(embed_dim + (latent_dim if on_path else embed_dim), hidden, action_dim), nn.Tanh())
 
     def forward(self, obs: th.Tensor, extras: bool = True) -> ActorOutput:
         """Actions, and with ``extras`` the local cognition and attention entropy (targets skip them)."""
         own, tokens, mask = self.encoder(obs)
         context, weights = self.attention(own.unsqueeze(-2), tokens, mask.unsqueeze(-2))
         features = th.cat([own, context.squeeze(-2)], dim=-1)
-        if not extras:
-            return ActorOutput(self.mip(features))
-        return ActorOutput(self.mip(features), self.cognition(features), attention_entropy(weights))
+        if not self.on_path:
+            actions = self.mip(features)
+            return (
+                ActorOutput(actions, self.cognition(features), attention_entropy(weights)) if extras else ActorOutput(actions)
+            )
+        cognition = self.cognition(features)
+        actions = self.act(own, acting_latent(cognition, self.sampling and self.training))
+        return ActorOutput(actions, cognition, attention_entropy(weights)) if extras else ActorOutput(actions)
+
+    def act(self, own: th.Tensor, latent: th.Tensor) -> th.Tensor:
+        """MIP: the action from the own embedding h_{-g} and a latent goal (``on_path`` only)."""
+        assert self.on_path, "this actor was built with on_path=False: its MIP does not read a latent"
+        return self.mip(th.cat([own, latent], dim=-1))
 
 
 class CriticTrunk(nn.Module):
@@ -131,8 +161,9 @@ class CriticTrunk(nn.Module):
 class GCMSACritic(nn.Module):
     """Per-agent centralised Q_i(o, a) with attention over the other agents and over the targets,
     ``n_critics`` Q heads on one shared trunk or each on its own, the global goal cognition
-    p(g | o, a) on the first trunk's features, and the optional decoder of the agent's target
-    tokens from a sample of it."""
+    p(g | o, a) on the trunk's features (one head, applied to each trunk's; the first trunk's is
+    the one the losses see), and the optional decoder of the agent's target tokens from a sample
+    of it. With ``on_path`` each Q head reads [e_i, g_i, a_i]; without, [trunk features, a_i]."""
 
     def __init__(
         self,
@@ -146,28 +177,42 @@ class GCMSACritic(nn.Module):
         n_critics: int,
         decoder: bool,
         share_trunk: bool = True,
+        on_path: bool = True,
+        sampling: bool = False,
     ) -> None:
         super().__init__()
+        self.on_path, self.sampling, self.embed_dim = on_path, sampling, embed_dim
         width = hidden[-1] if hidden else embed_dim
         n_trunks = 1 if share_trunk else n_critics
         self.trunks = nn.ModuleList(
             CriticTrunk(layout, n_agents, action_dim, embed_dim, n_heads, width) for _ in range(n_trunks)
         )
-        self.q_heads = nn.ModuleList(mlp(3 * embed_dim + action_dim, hidden, 1) for _ in range(n_critics))
+        q_inputs = embed_dim + latent_dim if on_path else 3 * embed_dim
+        self.q_heads = nn.ModuleList(mlp(q_inputs + action_dim, hidden, 1) for _ in range(n_critics))
         self.cognition = GaussianHead(3 * embed_dim, latent_dim, width)
         target_size = layout.targets.count * layout.targets.width
         self.decoder = mlp(latent_dim, hidden[-1:], target_size) if decoder else None
 
     def forward(self, obs: th.Tensor, actions: th.Tensor, extras: bool = True) -> CriticOutput:
         """Q values, and with ``extras`` the global cognition and attention entropy (targets skip them)."""
-        features, entropy = [], None
+        inputs, cognitions, entropy = [], [], None
         for k, trunk in enumerate(self.trunks):
             agents = trunk.encode(obs, actions)  # (B, N, d)
-            trunk_features, trunk_entropy = trunk(obs, agents, agents, extras and k == 0)
-            features.append(trunk_features)
+            features, trunk_entropy = trunk(obs, agents, agents, extras and k == 0)
             entropy = trunk_entropy if k == 0 else entropy
-        q_values = [q(th.cat([features[k % len(features)], actions], dim=-1)) for k, q in enumerate(self.q_heads)]
-        return CriticOutput(q_values, self.cognition(features[0]), entropy) if extras else CriticOutput(q_values)
+            # Without on_path the cognition is a side output, computed only when asked for.
+            cognitions.append(self.cognition(features) if self.on_path or (extras and k == 0) else None)
+            inputs.append(self._q_input(features, cognitions[-1]))
+        q_values = [q(th.cat([inputs[k % len(inputs)], actions], dim=-1)) for k, q in enumerate(self.q_heads)]
+        return CriticOutput(q_values, cognitions[0], entropy) if extras else CriticOutput(q_values)
+
+    def _q_input(self, features: th.Tensor, cognition: Gaussian | None) -> th.Tensor:
+        """What the Q heads read besides a_i: [e_i, g_i] (``on_path``) or the trunk's features."""
+        if not self.on_path:
+            return features
+        assert cognition is not None
+        latent = acting_latent(cognition, self.sampling and self.training)
+        return th.cat([features[..., : self.embed_dim], latent], dim=-1)
 
     def q_with_own_action(self, obs: th.Tensor, buffer_actions: th.Tensor, own_actions: th.Tensor) -> th.Tensor:
         """Q_i(o, a_1..mu(o_i)..a_N) for every agent i, ``(B, N, 1)``, first head (the MADDPG gradient, Eq. 31).
@@ -178,7 +223,9 @@ class GCMSACritic(nn.Module):
         """
         trunk = self.trunks[0]
         stored, own = trunk.encode(obs, buffer_actions), trunk.encode(obs, own_actions)
-        return self.q_heads[0](th.cat([trunk(obs, own, stored, entropy=False)[0], own_actions], dim=-1))
+        features = trunk(obs, own, stored, entropy=False)[0]
+        q_input = self._q_input(features, self.cognition(features) if self.on_path else None)
+        return self.q_heads[0](th.cat([q_input, own_actions], dim=-1))
 
     def decode_targets(self, latent: th.Tensor) -> th.Tensor:
         """The decoder's reconstruction ``(..., M * 7)`` of the agent's target tokens from a latent sample."""
@@ -199,6 +246,13 @@ class GCMSAPolicy(CentralisedPolicy):
         cognition (DESIGN.md: what keeps the latent from collapsing).
     :param share_critic_trunk: the ``n_critics`` Q heads share one encoder and attention trunk (True),
         or each has its own, as independent critics (False).
+    :param cognition_on_path: the actor acts on its local cognition and the Q heads read the global
+        one (True, the default), or both cognitions are side outputs that only the KL terms see
+        (False, as in sb3-roundup 0.1, where they collapse to one constant).
+    :param cognition_sampling: on the path, act on a reparameterised sample of each cognition while
+        training (True) rather than on its mean (False, the default). The KL terms widen the
+        Gaussians, and acting on samples of wide Gaussians drowns the latent in noise: measured on
+        the easy setting, 0.23 success against 0.75 on the mean (``docs/algorithms.md``).
     :param kwargs: see :class:`~sb3_roundup.policies.base.CentralisedPolicy`.
     """
 
@@ -211,16 +265,28 @@ class GCMSAPolicy(CentralisedPolicy):
         latent_dim: int = 8,
         cognition_decoder: bool = False,
         share_critic_trunk: bool = True,
+        cognition_on_path: bool = True,
+        cognition_sampling: bool = False,
         **kwargs: Any,
     ) -> None:
         self.embed_dim, self.n_heads, self.latent_dim = embed_dim, n_heads, latent_dim
         self.net_arch = [128] if net_arch is None else list(net_arch)
         self.cognition_decoder = cognition_decoder
         self.share_critic_trunk = share_critic_trunk
+        self.cognition_on_path, self.cognition_sampling = cognition_on_path, cognition_sampling
         super().__init__(*args, **kwargs)
 
     def make_actor(self) -> nn.Module:
-        return GCMSAActor(self.obs_layout, self.action_dim, self.embed_dim, self.n_heads, self.net_arch, self.latent_dim)
+        return GCMSAActor(
+            self.obs_layout,
+            self.action_dim,
+            self.embed_dim,
+            self.n_heads,
+            self.net_arch,
+            self.latent_dim,
+            self.cognition_on_path,
+            self.cognition_sampling,
+        )
 
     def make_critic(self) -> nn.Module:
         return GCMSACritic(
@@ -234,6 +300,8 @@ class GCMSAPolicy(CentralisedPolicy):
             self.n_critics,
             self.cognition_decoder,
             self.share_critic_trunk,
+            self.cognition_on_path,
+            self.cognition_sampling,
         )
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
@@ -245,6 +313,8 @@ class GCMSAPolicy(CentralisedPolicy):
             "latent_dim": self.latent_dim,
             "cognition_decoder": self.cognition_decoder,
             "share_critic_trunk": self.share_critic_trunk,
+            "cognition_on_path": self.cognition_on_path,
+            "cognition_sampling": self.cognition_sampling,
         }
 
 

@@ -7,6 +7,7 @@ touched) holds::
     best_model.zip, best.yml  the model with the best evaluation success rate so far, and its score
     evaluations.npz           every evaluation: timesteps, per-episode successes, team rewards, lengths
     <k>.monitor.csv           SB3's monitor log, one file per session (a resumed run adds one)
+    <k>.progress.csv          SB3's logged metrics (train/..., rollout/..., eval/...), one file per session
     checkpoints/              rl_model_<steps>_steps.zip, the newest replay buffer, latest.yml
     <env>/config.yml          the hyperparameters as read (rl-zoo's name)
     <env>/args.yml            the arguments of the run, which ``--resume`` reads back
@@ -42,6 +43,7 @@ from sb3_roundup.zoo.algos import algo_class
 from sb3_roundup.zoo.callbacks import ResumableCheckpoint, RoundupEvalCallback, read_latest, save_model
 from sb3_roundup.zoo.hyperparams import Experiment, build_experiment
 from sb3_roundup.zoo.models import run_folders
+from sb3_roundup.zoo.training_log import TrainingLogCallback
 
 
 @dataclass
@@ -117,8 +119,9 @@ def _append_command(folder: Path) -> None:
         file.write(previous + shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) + "\n")
 
 
-def _monitor_file(folder: Path) -> Path:
-    return folder / str(len(list(folder.glob("*.monitor.csv"))))
+def _next_session(folder: Path) -> int:
+    """k of this session's ``<k>.monitor.csv`` and ``<k>.progress.csv``: 0 for a new run, then 1, 2, ..."""
+    return len(list(folder.glob("*.monitor.csv")))
 
 
 def train(args: TrainArgs) -> Path:
@@ -131,7 +134,8 @@ def train(args: TrainArgs) -> Path:
     _write_yaml(folder / args.env / "args.yml", {**dataclasses.asdict(args), "n_timesteps": experiment.n_timesteps})
     _append_command(folder)
     th.set_num_threads(args.torch_threads)
-    env = make_training_env(experiment, args.seed, _monitor_file(folder))
+    session = _next_session(folder)
+    env = make_training_env(experiment, args.seed, folder / str(session))
     cls = algo_class(args.algo)
     if args.trained_agent:
         model = load_model(cls, args.trained_agent, env, args.device)
@@ -147,7 +151,7 @@ def train(args: TrainArgs) -> Path:
             **experiment.algo_kwargs,
         )
     print(f"training {args.algo} on {args.env} for {experiment.n_timesteps:,} agent-steps; run folder {folder}")
-    _learn(model, experiment, args, folder, remaining=experiment.n_timesteps, reset=not args.trained_agent)
+    _learn(model, experiment, args, folder, session, remaining=experiment.n_timesteps, reset=not args.trained_agent)
     return folder
 
 
@@ -172,13 +176,14 @@ def resume(run_folder: str | Path, algo: str | None = None, env_id: str | None =
     experiment.n_timesteps = stored["n_timesteps"]
     _append_command(folder)
     th.set_num_threads(args.torch_threads)
-    env = make_training_env(experiment, args.seed + latest["timesteps"], _monitor_file(folder))
+    session = _next_session(folder)
+    env = make_training_env(experiment, args.seed + latest["timesteps"], folder / str(session))
     model = load_model(algo_class(args.algo), folder / "checkpoints" / latest["model"], env, args.device)
     if latest.get("replay_buffer"):
         model.load_replay_buffer(folder / "checkpoints" / latest["replay_buffer"])
     remaining = experiment.n_timesteps - model.num_timesteps
     print(f"resuming {folder} at {model.num_timesteps:,} of {experiment.n_timesteps:,} agent-steps")
-    _learn(model, experiment, args, folder, remaining=remaining, reset=False, resumed_at=latest["timesteps"])
+    _learn(model, experiment, args, folder, session, remaining=remaining, reset=False, resumed_at=latest["timesteps"])
     return folder
 
 
@@ -226,6 +231,7 @@ def _learn(
     experiment: Experiment,
     args: TrainArgs,
     folder: Path,
+    session: int,
     remaining: int,
     reset: bool,
     resumed_at: int | None = None,
@@ -242,7 +248,7 @@ def _learn(
         if remaining > 0:
             model.learn(
                 remaining,
-                callback=CallbackList([evaluation, checkpoint]),
+                callback=CallbackList([evaluation, checkpoint, TrainingLogCallback(folder / f"{session}.progress.csv")]),
                 reset_num_timesteps=reset,
                 progress_bar=args.progress,
                 tb_log_name=f"{args.algo}_{args.env}",

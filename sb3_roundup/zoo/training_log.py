@@ -1,0 +1,99 @@
+"""The training log of a run: SB3's logged metrics (``train/td_loss``, ``train/latent_spread``, ...)
+written to ``<k>.progress.csv`` in the run folder, one file per session as the monitor logs are, so
+a resumed run adds a file and never rewrites an earlier one; and a plot of chosen metrics over
+training, one panel per metric and one line per run (``sb3-roundup plot --metrics``).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import CSVOutputFormat
+
+from sb3_roundup.atomic import atomic_path
+
+#: The metrics that show whether GCMSA's goal cognition is alive (docs/algorithms.md, "Logged metrics").
+COGNITION_METRICS = ("train/latent_spread", "train/tcd_loss", "train/scd_loss", "train/local_tcd_loss")
+STEPS = "time/total_timesteps"
+
+
+class TrainingLogCallback(BaseCallback):
+    """Adds a CSV output to the model's logger for one training session: ``<run>/<k>.progress.csv``."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = path
+        self._output: CSVOutputFormat | None = None
+
+    def _on_training_start(self) -> None:
+        self._output = CSVOutputFormat(str(self.path))
+        self.model.logger.output_formats.append(self._output)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        if self._output is not None:
+            self.model.logger.output_formats.remove(self._output)
+            self._output.close()
+            self._output = None
+
+
+def session_index(path: Path) -> int:
+    """k of ``<k>.progress.csv``."""
+    return int(path.name.split(".", 1)[0])
+
+
+def read_training_log(run: str | Path) -> dict[str, np.ndarray]:
+    """Every session's logged metrics of a run, in order, as columns (NaN where a row lacks a key)."""
+    files = sorted(Path(run).glob("*.progress.csv"), key=session_index)
+    if not files:
+        raise ValueError(f"{run} has no <k>.progress.csv: not a run folder, or trained before runs kept a training log")
+    rows: list[dict[str, str]] = []
+    for path in files:
+        with path.open(newline="") as file:
+            rows += list(csv.DictReader(file))
+    keys = sorted({key for row in rows for key in row})
+
+    def number(text: str | None) -> float:
+        try:
+            return float(text) if text not in (None, "") else math.nan
+        except ValueError:
+            return math.nan
+
+    return {key: np.array([number(row.get(key)) for row in rows]) for key in keys}
+
+
+def plot_metrics(runs: list[str | Path], metrics: list[str], out: str | Path) -> Path:
+    """One panel per metric over agent-steps, one line per run, as a PNG at ``out``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    logs = {Path(run): read_training_log(run) for run in runs}
+    for run, log in logs.items():
+        missing = [m for m in metrics if m not in log]
+        if missing:
+            raise ValueError(f"{run} logged no {missing}; it logged {sorted(k for k in log if k != STEPS)}")
+    unique_names = len({run.name for run in logs}) == len(logs)
+    fig = Figure(figsize=(4.2 * len(metrics), 3.6), dpi=120)
+    FigureCanvasAgg(fig)
+    for j, metric in enumerate(metrics):
+        ax = fig.add_subplot(1, len(metrics), j + 1)
+        for run, log in logs.items():
+            keep = ~np.isnan(log[metric])
+            ax.plot(log[STEPS][keep], log[metric][keep], linewidth=1, label=run.name if unique_names else str(run))
+        ax.set_xlabel("agent-steps")
+        ax.set_title(metric, fontsize=9)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+        if j == 0:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    out = Path(out)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format="png")
+    return out
