@@ -255,7 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="print every configuration field")
     commands["list"] = cmd_list
 
-    from sb3_roundup.zoo.algos import ALGOS
+    from sb3_roundup.zoo.algos import ALGOS, VARIANTS
 
     def add_model_choice(p: argparse.ArgumentParser) -> None:
         p.add_argument("algo", choices=[*BUILTIN_CONTROLLERS, *sorted(ALGOS)], help="controller or trained algorithm")
@@ -331,7 +331,11 @@ def build_parser() -> argparse.ArgumentParser:
     commands["train"] = cmd_train
 
     p = sub.add_parser("compare", help="train and compare algorithms over seeds (the paper's table and Figs. 12-13)")
-    p.add_argument("algos", nargs="+", help=f"algorithms and controllers: {sorted(ALGOS)}, scripted, random")
+    p.add_argument(
+        "algos",
+        nargs="+",
+        help=f"algorithms {sorted(ALGOS)}, variants {sorted(VARIANTS)} (docs/results.md) and controllers scripted, random",
+    )
     p.add_argument("--env", default="roundup-3v1", choices=sorted(SCENARIOS), help="scenario")
     p.add_argument("--seeds", type=int, default=5, help="training seeds 0..SEEDS-1 per algorithm (default 5)")
     p.add_argument("-n", "--n-timesteps", type=int, help="agent-steps per run (default: the hyperparameter file's)")

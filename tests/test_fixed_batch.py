@@ -1,5 +1,6 @@
 """GCMSA's and MADDPG's losses and gradients on one fixed batch, pinned to the values in
-``tests/data/fixed_batch.json``: a change made for speed must leave the mathematics as it was.
+``tests/data/fixed_batch.json``, and the foreach target update against SB3's: a change made for
+speed must leave the mathematics as it was.
 
 After a change that is meant to alter the losses, rewrite the file with
 ``python tests/test_fixed_batch.py`` and say why in the commit.
@@ -13,8 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch as th
+from stable_baselines3.common.utils import polyak_update as sb3_polyak_update
 
 from sb3_roundup import GCMSA, MADDPG, make_vec_env
+from sb3_roundup.algorithms.base import polyak_update
 from sb3_roundup.algorithms.joint_buffer import JointReplayBufferSamples
 
 PINNED = Path(__file__).parent / "data" / "fixed_batch.json"
@@ -66,6 +69,18 @@ def test_losses_and_gradients_on_a_fixed_batch_are_pinned(name):
     assert sorted(measured) == sorted(pinned)
     for key, value in pinned.items():
         assert measured[key] == pytest.approx(value, rel=1e-4, abs=1e-6), key
+
+
+def test_the_foreach_polyak_update_is_sb3s_bit_for_bit():
+    gen = th.Generator().manual_seed(0)
+    params = [th.randn(shape, generator=gen) for shape in [(3, 4), (4,), (7, 2, 5)]]
+    ours = [th.randn(p.shape, generator=gen) for p in params]
+    theirs = [t.clone() for t in ours]
+    polyak_update(params, ours, 0.01)
+    sb3_polyak_update(params, theirs, 0.01)
+    assert all(th.equal(a, b) for a, b in zip(ours, theirs, strict=True))
+    with pytest.raises(ValueError, match="3 parameters but 2 target"):
+        polyak_update(params, ours[:2], 0.01)
 
 
 if __name__ == "__main__":

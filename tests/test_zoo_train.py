@@ -205,7 +205,7 @@ def test_evaluate_enjoy_compare_and_plot_a_trained_run(tmp_path, capsys):
 
 
 def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
-    from sb3_roundup.zoo.compare import compare, mean_interval
+    from sb3_roundup.zoo.compare import compare, finished_run, mean_interval
 
     kwargs = dict(seeds=2, n_timesteps=480, log_folder=tmp_path, n_episodes=4, eval_freq=240, verbose=0)
     out, results = compare(["maddpg", "scripted"], "roundup-3v1", **kwargs)
@@ -215,8 +215,18 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     table = (out / "table.md").read_text()
     assert "| maddpg | 2 |" in table and "| scripted | 1 |" in table
     assert [list(c["timesteps"]) for c in results[0].curves] == [[240, 480]] * 2  # the curve points of each seed
-    again, _ = compare(["maddpg"], "roundup-3v1", **kwargs)
+    for run in (tmp_path / "maddpg").iterdir():
+        (run / "roundup-3v1.zip").unlink()  # runs kept without their models, as docs/results.md's are
+    again, results_again = compare(["maddpg"], "roundup-3v1", **kwargs)
     assert again != out and len(list((tmp_path / "maddpg").iterdir())) == 2  # reused, not retrained
+    assert results_again[0].success == results[0].success  # the held-out scores, read back
+
+    # A named variant trains as its algorithm with its overrides, and only such a run is reused for it.
+    compare(["gcmsa-no-consistency"], "roundup-3v1", **{**kwargs, "seeds": 1})
+    args = yaml.safe_load((tmp_path / "gcmsa" / "roundup-3v1_1" / "roundup-3v1" / "args.yml").read_text())
+    assert args["hyperparams"] == {"alpha": 0.0, "lambda_scd": 0.0, "beta": 0.0}
+    assert finished_run(tmp_path, "gcmsa", "roundup-3v1", 0, 480) is None  # not a run of plain gcmsa
+    assert finished_run(tmp_path, "gcmsa", "roundup-3v1", 0, 480, {"alpha": 0, "lambda_scd": 0, "beta": 0}) is not None
 
     mean, low, high = mean_interval([0.2, 0.4, 0.9, 0.5])
     assert low < mean < high and mean == pytest.approx(0.5)

@@ -30,7 +30,6 @@ from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor, is_vecenv_wrapped
 
 from sb3_roundup.algorithms.joint_buffer import JointReplayBuffer, JointReplayBufferSamples
@@ -39,6 +38,17 @@ from sb3_roundup.env.observation import ObservationLayout
 from sb3_roundup.policies.base import ActorOutput, CentralisedPolicy, CriticOutput
 
 SelfCentralised = TypeVar("SelfCentralised", bound="CentralisedOffPolicyAlgorithm")
+
+
+@th.no_grad()
+def polyak_update(params: Iterable[th.Tensor], target_params: Iterable[th.Tensor], tau: float) -> None:
+    """SB3's ``polyak_update`` (target = (1 - tau) target + tau param, parameters only) in two
+    foreach ops over all tensors instead of two ops per tensor: the same arithmetic, bit for bit."""
+    params, target_params = list(params), list(target_params)
+    if len(params) != len(target_params):
+        raise ValueError(f"{len(params)} parameters but {len(target_params)} target parameters")
+    th._foreach_mul_(target_params, 1 - tau)
+    th._foreach_add_(target_params, params, alpha=tau)
 
 
 @contextmanager
@@ -296,7 +306,7 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         net.optimizer.zero_grad()
         loss.backward()
         if self.max_grad_norm is not None:
-            th.nn.utils.clip_grad_norm_(net.parameters(), self.max_grad_norm)
+            th.nn.utils.clip_grad_norm_(net.parameters(), self.max_grad_norm, foreach=True)
         net.optimizer.step()
 
     def _td_target(self, data: JointReplayBufferSamples) -> th.Tensor:

@@ -109,8 +109,12 @@ class CentralisedPolicy(BasePolicy):
         self.actor_target.load_state_dict(self.actor.state_dict())
         self.critic, self.critic_target = self.make_critic(), self.make_critic()
         self.critic_target.load_state_dict(self.critic.state_dict())
-        self.actor.optimizer = self.optimizer_class(self.actor.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
-        self.critic.optimizer = self.optimizer_class(self.critic.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+        kwargs = dict(self.optimizer_kwargs)
+        if issubclass(self.optimizer_class, th.optim.Adam | th.optim.AdamW):
+            # One pass over all parameters per step, not one per tensor: the same arithmetic in far fewer ops.
+            kwargs.setdefault("foreach", True)
+        self.actor.optimizer = self.optimizer_class(self.actor.parameters(), lr=lr_schedule(1), **kwargs)
+        self.critic.optimizer = self.optimizer_class(self.critic.parameters(), lr=lr_schedule(1), **kwargs)
         self.actor_target.train(False)
         self.critic_target.train(False)
 

@@ -23,13 +23,15 @@ from scipy import stats as scipy_stats
 from sb3_roundup.atomic import atomic_file, atomic_path
 from sb3_roundup.env.config import make_config
 from sb3_roundup.evaluation import model_policy, random_policy, run_episodes
-from sb3_roundup.zoo.algos import ALGOS
+from sb3_roundup.zoo.algos import ALGOS, VARIANTS
 from sb3_roundup.zoo.models import load_for_scenario, run_folders
 from sb3_roundup.zoo.train import TrainArgs, run_folder_for, train
 
 #: Episode k of every comparison is seeded with HELDOUT_SEED + k: apart from the training arenas
 #: (seed + k) and from the training-time evaluations (callbacks.EVAL_SEED + k).
 HELDOUT_SEED = 2_000_000
+#: A run's held-out score, kept in its folder (:func:`heldout_score`).
+HELDOUT_RECORD = "heldout.json"
 CONTROLLERS = ("scripted", "random")
 
 
@@ -57,17 +59,53 @@ def mean_interval(values: list[float] | np.ndarray, seed: int = 0) -> tuple[floa
     return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
-def finished_run(log_folder: Path, algo: str, env_id: str, seed: int, n_timesteps: int | None) -> Path | None:
-    """A finished run of the same configuration (algo, env, seed, budget, no overrides), to reuse."""
+def finished_run(
+    log_folder: Path, algo: str, env_id: str, seed: int, n_timesteps: int | None, hyperparams: dict[str, Any] | None = None
+) -> Path | None:
+    """A finished run of the same configuration (algo, env, seed, budget, the same ``-params``
+    overrides, by default none), to reuse."""
     for run in sorted(run_folders(log_folder, algo, env_id).values()):
         args_file = run / env_id / "args.yml"
-        if not (run / f"{env_id}.zip").exists() or not args_file.exists():
+        if not ((run / f"{env_id}.zip").exists() or (run / HELDOUT_RECORD).exists()) or not args_file.exists():
             continue
         args = yaml.safe_load(args_file.read_text())
-        same = args["seed"] == seed and not args["hyperparams"] and not args["env_kwargs"] and not args["trained_agent"]
+        same = (
+            args["seed"] == seed
+            and (args["hyperparams"] or {}) == (hyperparams or {})
+            and not args["env_kwargs"]
+            and not args["trained_agent"]
+        )
         if same and (n_timesteps is None or args["n_timesteps"] == n_timesteps):
             return run
     return None
+
+
+def heldout_score(run: Path, algo: str, env_id: str, n_episodes: int) -> tuple[float, float]:
+    """Success rate and mean team reward of a run's final model on the held-out episodes.
+
+    The score is kept in ``<run>/heldout.json``, with every episode's outcome, and read from there
+    while it is for the same episodes and no newer than the model; so a comparison can be redone
+    from run folders kept without their models (``docs/results.md``)."""
+    record_file, model_file = run / HELDOUT_RECORD, run / f"{env_id}.zip"
+    if record_file.exists() and (not model_file.exists() or model_file.stat().st_mtime <= record_file.stat().st_mtime):
+        record = json.loads(record_file.read_text())
+        if record["episodes"] == n_episodes and record["seed"] == HELDOUT_SEED:
+            return record["success_rate"], record["team_reward"]
+    if not model_file.exists():
+        raise ValueError(f"{run} has neither its model {model_file.name} nor a held-out record for {n_episodes} episodes")
+    model = load_for_scenario(algo, model_file, env_id)
+    episodes = run_episodes(make_config(env_id), model_policy(model), n_episodes, seed=HELDOUT_SEED)
+    record = {
+        "episodes": n_episodes,
+        "seed": HELDOUT_SEED,
+        "success_rate": episodes.success_rate,
+        "team_reward": float(episodes.team_reward.mean()),
+        "successes": episodes.success.astype(int).tolist(),
+        "team_rewards": [round(float(r), 3) for r in episodes.team_reward],
+    }
+    with atomic_file(record_file, mode="w") as file:
+        json.dump(record, file)
+    return record["success_rate"], record["team_reward"]
 
 
 def learning_curve(run: Path) -> dict[str, np.ndarray]:
@@ -97,27 +135,31 @@ def compare(
         (default: a tenth of the budget).
     :return: the output folder ``<log_folder>/compare/<env>_<N>`` and the results.
     """
-    unknown = sorted(set(algos) - set(ALGOS) - set(CONTROLLERS))
+    unknown = sorted(set(algos) - set(ALGOS) - set(VARIANTS) - set(CONTROLLERS))
     if unknown:
-        raise ValueError(f"unknown algorithm(s) {unknown}; allowed: {sorted(ALGOS)} and the controllers {list(CONTROLLERS)}")
+        raise ValueError(
+            f"unknown algorithm(s) {unknown}; allowed: {sorted(ALGOS)}, the variants {sorted(VARIANTS)} "
+            f"and the controllers {list(CONTROLLERS)}"
+        )
     if seeds < 1 or n_episodes < 1:
         raise ValueError(f"--seeds={seeds} and -n-episodes={n_episodes} must be >= 1")
     log_folder = Path(log_folder)
     config = make_config(env_id)
     results = []
-    for algo in algos:
-        result = AlgoResult(algo)
-        if algo in CONTROLLERS:
+    for name in algos:
+        result = AlgoResult(name)
+        algo, overrides = VARIANTS.get(name, (name, {}))
+        if name in CONTROLLERS:
             from sb3_roundup.env.scripted import ScriptedController
 
-            policy = ScriptedController(config) if algo == "scripted" else random_policy(0)
+            policy = ScriptedController(config) if name == "scripted" else random_policy(0)
             episodes = run_episodes(config, policy, n_episodes, seed=HELDOUT_SEED)
             result.success, result.team_reward = [episodes.success_rate], [float(episodes.team_reward.mean())]
             result.controller_summary = episodes.summary()
             results.append(result)
             continue
         for seed in range(seeds):
-            run = finished_run(log_folder, algo, env_id, seed, n_timesteps)
+            run = finished_run(log_folder, algo, env_id, seed, n_timesteps, overrides)
             if run is None:
                 budget = n_timesteps
                 frequency = eval_freq if eval_freq is not None else max(1, (budget or 1_000_000) // 10)
@@ -126,6 +168,7 @@ def compare(
                     env_id,
                     n_timesteps=budget,
                     seed=seed,
+                    hyperparams=dict(overrides),
                     log_folder=str(log_folder),
                     eval_freq=frequency,
                     verbose=verbose,
@@ -133,14 +176,13 @@ def compare(
                 run = train(args)
             elif verbose:
                 print(f"reusing {run}")
-            model = load_for_scenario(algo, run / f"{env_id}.zip", env_id)
-            episodes = run_episodes(config, model_policy(model), n_episodes, seed=HELDOUT_SEED)
-            result.success.append(episodes.success_rate)
-            result.team_reward.append(float(episodes.team_reward.mean()))
+            success, team_reward = heldout_score(run, algo, env_id, n_episodes)
+            result.success.append(success)
+            result.team_reward.append(team_reward)
             result.runs.append(str(run))
             result.curves.append(learning_curve(run))
             if verbose:
-                print(f"{algo} seed {seed}: success {episodes.success_rate:.2f} on {n_episodes} held-out episodes")
+                print(f"{name} seed {seed}: success {success:.2f} on {n_episodes} held-out episodes")
         results.append(result)
     out = run_folder_for(log_folder, "compare", env_id)
     _write_table(out, env_id, results, n_episodes)
