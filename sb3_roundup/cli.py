@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from sb3_roundup.env.config import SCENARIOS, RoundupConfig, make_config
-from sb3_roundup.evaluation import JointPolicy, random_policy, record_episode, run_episodes
+from sb3_roundup.evaluation import HELDOUT_SEED, JointPolicy, random_policy, record_episode, run_episodes
 
 #: Controllers that need no training, by name.
 BUILTIN_CONTROLLERS = ("scripted", "random")
@@ -279,7 +279,13 @@ def build_parser() -> argparse.ArgumentParser:
     add_model_choice(p)
     p.add_argument("--env", nargs="+", default=["roundup-3v1"], choices=sorted(SCENARIOS), help="scenario(s)")
     p.add_argument("-n", "--n-episodes", type=int, default=100, help="episodes per scenario (default 100)")
-    p.add_argument("--seed", type=int, default=0, help="episode k is seeded with seed + k")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=HELDOUT_SEED,
+        help=f"episode k is seeded with seed + k (default {HELDOUT_SEED:,}: compare's held-out episodes, "
+        "apart from every training arena and training-time evaluation)",
+    )
     p.add_argument("--env-kwargs", help="RoundupConfig overrides as JSON")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     commands["evaluate"] = cmd_evaluate

@@ -22,14 +22,11 @@ from scipy import stats as scipy_stats
 
 from sb3_roundup.atomic import atomic_file, atomic_path
 from sb3_roundup.env.config import make_config
-from sb3_roundup.evaluation import model_policy, random_policy, run_episodes
+from sb3_roundup.evaluation import HELDOUT_SEED, model_policy, random_policy, run_episodes
 from sb3_roundup.zoo.algos import ALGOS, VARIANTS
 from sb3_roundup.zoo.models import load_for_scenario, run_folders
 from sb3_roundup.zoo.train import TrainArgs, run_folder_for, train
 
-#: Episode k of every comparison is seeded with HELDOUT_SEED + k: apart from the training arenas
-#: (seed + k) and from the training-time evaluations (callbacks.EVAL_SEED + k).
-HELDOUT_SEED = 2_000_000
 #: A run's held-out score, kept in its folder (:func:`heldout_score`).
 HELDOUT_RECORD = "heldout.json"
 CONTROLLERS = ("scripted", "random")
