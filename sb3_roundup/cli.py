@@ -228,7 +228,7 @@ def cmd_ship(args: argparse.Namespace) -> None:
     """Copy a finished run into zoo/models with its held-out evaluation, curve and card; refresh zoo/benchmark.md."""
     from sb3_roundup.zoo.shipped import ship, write_benchmark
 
-    target = ship(args.run, args.load_best, args.n_episodes, args.overwrite)
+    target = ship(args.run, args.load_best, args.n_episodes, args.overwrite, comparison=args.comparison, why=args.why)
     print(f"shipped {target}; {write_benchmark()} regenerated")
 
 
@@ -364,6 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--load-best", action="store_true", help="ship best_model.zip instead of the final model")
     p.add_argument("-n", "--n-episodes", type=int, default=100, help="held-out episodes of the card's evaluation")
     p.add_argument("--overwrite", action="store_true", help="replace a shipped model")
+    p.add_argument("--comparison", help="a compare output's results.json with this run: the card lists every seed")
+    p.add_argument("--why", help="with --comparison: why this seed is the one shipped (written on the card)")
     commands["ship"] = cmd_ship
 
     p = sub.add_parser("benchmark", help="(developers) regenerate zoo/benchmark.md from the shipped models")

@@ -206,6 +206,7 @@ def test_evaluate_enjoy_compare_and_plot_a_trained_run(tmp_path, capsys):
 
 def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     from sb3_roundup.zoo.compare import compare, finished_run, mean_interval
+    from sb3_roundup.zoo.shipped import ship
 
     kwargs = dict(seeds=2, n_timesteps=480, log_folder=tmp_path, n_episodes=4, eval_freq=240, verbose=0)
     out, results = compare(["maddpg", "scripted"], "roundup-3v1", **kwargs)
@@ -215,6 +216,14 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     table = (out / "table.md").read_text()
     assert "| maddpg | 2 |" in table and "| scripted | 1 |" in table
     assert [list(c["timesteps"]) for c in results[0].curves] == [[240, 480]] * 2  # the curve points of each seed
+    # Shipping one seed of the comparison: its card lists every seed and says why this one.
+    run = tmp_path / "maddpg" / "roundup-3v1_2"
+    with pytest.raises(ValueError, match="--comparison needs --why"):
+        ship(run, n_episodes=2, zoo_folder=tmp_path / "zoo", comparison=out / "results.json")
+    target = ship(run, n_episodes=2, zoo_folder=tmp_path / "zoo", comparison=out / "results.json", why="the median seed")
+    card = (target / "README.md").read_text()
+    assert "| 0 | roundup-3v1_1 | 0.00 |  |" in card and "| 1 | roundup-3v1_2 | 0.00 | shipped |" in card
+    assert "Why this seed: the median seed" in card
     for run in (tmp_path / "maddpg").iterdir():
         (run / "roundup-3v1.zip").unlink()  # runs kept without their models, as docs/results.md's are
     again, results_again = compare(["maddpg"], "roundup-3v1", **kwargs)
@@ -227,6 +236,14 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     assert args["hyperparams"] == {"alpha": 0.0, "lambda_scd": 0.0, "beta": 0.0}
     assert finished_run(tmp_path, "gcmsa", "roundup-3v1", 0, 480) is None  # not a run of plain gcmsa
     assert finished_run(tmp_path, "gcmsa", "roundup-3v1", 0, 480, {"alpha": 0, "lambda_scd": 0, "beta": 0}) is not None
+    with pytest.raises(ValueError, match="has no run"):
+        ship(
+            tmp_path / "gcmsa" / "roundup-3v1_1",
+            n_episodes=2,
+            zoo_folder=tmp_path / "zoo",
+            comparison=out / "results.json",
+            why="x",
+        )
 
     mean, low, high = mean_interval([0.2, 0.4, 0.9, 0.5])
     assert low < mean < high and mean == pytest.approx(0.5)

@@ -64,12 +64,18 @@ def ship(
     n_episodes: int = 100,
     overwrite: bool = False,
     zoo_folder: str | Path | None = None,
+    comparison: str | Path | None = None,
+    why: str | None = None,
 ) -> Path:
     """Copy a finished run's model into ``zoo/models/<algo>/<env>/`` with its evaluation, curve and card.
 
     The model goes without its replay buffer (SB3 zips never hold one). Its evaluation is on
     ``n_episodes`` held-out episodes (seeded ``CARD_SEED + k``). Refuses to replace a shipped model
     without ``overwrite``. ``zoo_folder`` defaults to the installed ``zoo/`` (the checkout's, editable).
+
+    :param comparison: a ``compare`` output's ``results.json`` holding this run among its seeds: the
+        card then lists every seed's held-out score, and ``why`` (required with it) says why this
+        seed is the one shipped.
     """
     import yaml
 
@@ -100,6 +106,10 @@ def ship(
     summary["wall_seconds"] = round(sum(s["wall_seconds"] for s in sessions), 1)
     summary["machine"] = sessions[-1]["machine"] if sessions else "unknown"
     summary["source"] = f"{run.name}/{source.name}"
+    if comparison is not None:
+        summary["seeds"], summary["why"] = _comparison_seeds(Path(comparison), algo, run), why
+        if not why:
+            raise ValueError("--comparison needs --why: say why this seed is the one shipped")
 
     target.mkdir(parents=True, exist_ok=True)
     with atomic_file(target / "model.zip") as file:
@@ -124,6 +134,45 @@ def ship(
     return target
 
 
+def _comparison_seeds(results_file: Path, algo: str, run: Path) -> dict[str, Any]:
+    """The held-out scores of every seed of ``algo`` in a ``compare`` output, which must include ``run``."""
+    results = json.loads(results_file.read_text())
+    runs = results["runs"].get(algo, [])
+    if run.resolve() not in [Path(r).resolve() for r in runs]:
+        raise ValueError(f"{results_file} has no run {run} of {algo}; its {algo} runs are {runs}")
+    row = next(r for r in results["rows"] if r["algo"] == algo)
+    return {
+        "comparison": str(results_file),
+        "episodes": results["episodes"],
+        "heldout_seed": results["heldout_seed"],
+        "runs": [Path(r).name for r in runs],
+        "success": row["per_seed"],
+        "mean_success": row["success"],
+    }
+
+
+def _seeds_section(summary: dict[str, Any]) -> str:
+    seeds = summary.get("seeds")
+    if not seeds:
+        return ""
+    shipped = summary["source"].split("/")[0]
+    rows = "\n".join(
+        f"| {k} | {run} | {success:.2f} | {'shipped' if run == shipped else ''} |"
+        for k, (run, success) in enumerate(zip(seeds["runs"], seeds["success"], strict=True))
+    )
+    mean, lo, hi = seeds["mean_success"]
+    return f"""
+Every training seed of the recipe, on {seeds["episodes"]} held-out episodes (seeded {seeds["heldout_seed"]} + k;
+`{seeds["comparison"]}`): mean success {mean:.2f} (95% bootstrap interval {lo:.2f}-{hi:.2f}).
+
+| seed | run | success | |
+|---:|---|---:|---|
+{rows}
+
+Why this seed: {summary["why"]}
+"""
+
+
 def model_card(summary: dict[str, Any], args: dict[str, Any], commands: str, config: str) -> str:
     """The card (``README.md``) of a shipped model: how it was trained and how it scores."""
     lo, hi = summary["success_ci95"]
@@ -143,7 +192,7 @@ def model_card(summary: dict[str, Any], args: dict[str, Any], commands: str, con
 | | |
 |---|---|
 {table}
-
+{_seeds_section(summary)}
 Trained with (every command that ran the run; the first started it):
 
 ```bash
