@@ -45,6 +45,8 @@ class SoftAttention(nn.Module):
         :return: ``(context (..., Q, embed_dim), weights (..., Q, K, T))``.
         """
         k_heads, d = self.n_heads, self.embed_dim
+        if mask is not None and not th.jit.is_tracing() and tokens.shape[-2] == 1:  # (an export traces the general path)
+            return self._single_token(query, tokens, mask)
         q = self.query(query).unflatten(-1, (k_heads, d)).unsqueeze(-3)  # (..., Q, 1, K, d)
         k, v = self.key_value(tokens).unflatten(-1, (2, k_heads, d)).unsqueeze(-5).unbind(dim=-3)  # (..., 1, T, K, d)
         logits = (q * k).sum(dim=-1) * (1.0 / math.sqrt(d))  # (..., Q, T, K)
@@ -56,6 +58,16 @@ class SoftAttention(nn.Module):
             weights = weights / weights.sum(dim=-2, keepdim=True).clamp_min(1e-8)
         context = (weights.unsqueeze(-1) * v).sum(dim=-3).flatten(start_dim=-2)  # sum over T, heads side by side
         return th.relu(context), weights.transpose(-1, -2)
+
+    def _single_token(self, query: th.Tensor, tokens: th.Tensor, mask: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """One token (one target): its weight is exactly 1 where it is visible and 0 where not, so the
+        scores need not be computed; the context and weights are the general path's, bit for bit."""
+        visible = mask.to(tokens.dtype)  # (..., Q, 1)
+        value = self.key_value(tokens)[..., self.n_heads * self.embed_dim :]  # (..., 1, E): W_v h
+        leading = th.broadcast_shapes(query.shape[:-1], visible.shape[:-1])  # (..., Q)
+        context = th.relu(visible * value).expand(*leading, value.shape[-1])  # (..., Q, E)
+        weights = visible.unsqueeze(-2).expand(*leading, self.n_heads, 1)  # (..., Q, K, 1)
+        return context, weights
 
 
 @th.no_grad()

@@ -79,16 +79,18 @@ def plot_metrics(runs: list[str | Path], metrics: list[str], out: str | Path) ->
         if missing:
             raise ValueError(f"{run} logged no {missing}; it logged {sorted(k for k in log if k != STEPS)}")
     unique_names = len({run.name for run in logs}) == len(logs)
-    fig = Figure(figsize=(4.2 * len(metrics), 3.6), dpi=120)
+    cols = min(2, len(metrics))
+    rows = math.ceil(len(metrics) / cols)
+    fig = Figure(figsize=(5.2 * cols, 3.4 * rows), dpi=120)
     FigureCanvasAgg(fig)
     for j, metric in enumerate(metrics):
-        ax = fig.add_subplot(1, len(metrics), j + 1)
+        ax = fig.add_subplot(rows, cols, j + 1)
         for run, log in logs.items():
             keep = ~np.isnan(log[metric])
             ax.plot(log[STEPS][keep], log[metric][keep], linewidth=1, label=run.name if unique_names else str(run))
         ax.set_xlabel("agent-steps")
         ax.set_title(metric, fontsize=9)
-        ax.set_yscale("log")
+        ax.set_yscale("log")  # the KL terms span orders of magnitude; a collapse shows as a plunge
         ax.grid(alpha=0.3)
         if j == 0:
             ax.legend(fontsize=7)
