@@ -84,7 +84,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=24_000, help="agent-steps timed per algorithm (default 24000)")
     parser.add_argument("--quick", action="store_true", help="2400 agent-steps each, print only")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch threads (default 1, as every training run here: two runs share two cores)",
+    )
     args = parser.parse_args()
+    th.set_num_threads(args.threads)
     steps = 2400 if args.quick else args.steps
     rates = {}
     for name in ("TD3", "MADDPG", "GCMSA"):
@@ -102,7 +109,8 @@ def main() -> None:
     lines += ["", "GCMSA's update, ms per gradient step by phase (batch 256 arenas x 3 agents):", ""]
     lines += table(["phase", "ms"], [[name, f"{ms:.2f}"] for name, ms in phases.items()])
     lines += footer(
-        f"python benchmarks/train_throughput.py --steps {steps}", f"torch {th.__version__} ({th.get_num_threads()} threads)"
+        f"python benchmarks/train_throughput.py --steps {steps} --threads {args.threads}",
+        f"torch {th.__version__} ({th.get_num_threads()} threads)",
     )
     publish(lines, "train-throughput", args.quick)
 

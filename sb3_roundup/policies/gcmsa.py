@@ -252,7 +252,7 @@ class GCMSAPolicy(CentralisedPolicy):
     :param cognition_sampling: on the path, act on a reparameterised sample of each cognition while
         training (True) rather than on its mean (False, the default). The KL terms widen the
         Gaussians, and acting on samples of wide Gaussians drowns the latent in noise: measured on
-        the easy setting, 0.23 success against 0.75 on the mean (``docs/algorithms.md``).
+        the easy setting, 0.20 success against 0.72 on the mean (``docs/algorithms.md``).
     :param kwargs: see :class:`~sb3_roundup.policies.base.CentralisedPolicy`.
     """
 

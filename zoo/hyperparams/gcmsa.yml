@@ -1,6 +1,7 @@
 # GCMSA on the roundup presets (rl-baselines3-zoo format; step counts are agent-steps).
-# The first recipe, as measured in docs/algorithms.md (benchmarks/easy_learning.py --setting full):
-# not tuned yet. n_timesteps is the paper's budget, 2000 episodes of 200 steps x N UAVs.
+# The default block is the first recipe, as measured in docs/algorithms.md (benchmarks/easy_learning.py
+# --setting full); roundup-3v1 is tuned, with the same tuner and budget as MADDPG and TD3
+# (docs/results.md, "Tuning"). n_timesteps is the paper's budget, 2000 episodes of 200 steps x N UAVs.
 default:
   policy: MlpPolicy
   n_envs: 8
@@ -14,7 +15,18 @@ default:
   beta: 0.8
   policy_kwargs: "dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8)"
 roundup-3v1:
+  # Found by the Optuna study results/tuning/gcmsa/optuna/gcmsa_roundup-3v1 (8 trials of 300,000
+  # agent-steps, tuning n_envs, learning_rate, batch_size, gamma, noise_std; the paper's alpha,
+  # lambda, beta kept): trial 5, success 0.96 over 50 held-out episodes at 300k (the next best 0.90
+  # and 0.74; the first recipe's 1e-3 / 256 / 0.95 reached 0.66 at 300k in its 1.2M run).
   n_timesteps: !!float 1.2e6
+  learning_rate: !!float 1.955e-3
+  batch_size: 512
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.187
 roundup-4v1:
   n_timesteps: !!float 1.6e6
 roundup-6v2:

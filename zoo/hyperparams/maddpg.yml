@@ -1,5 +1,6 @@
 # MADDPG (agent-centred critic) on the roundup presets (rl-baselines3-zoo format; agent-steps).
-# The first recipe, the same training settings as GCMSA's (zoo/hyperparams/gcmsa.yml): not tuned yet.
+# The default block is the first recipe (GCMSA's training settings); roundup-3v1 is tuned, with the
+# same tuner and budget as GCMSA and TD3 (docs/results.md, "Tuning").
 # On the two-target presets the critic is narrowed to keep its size within 1.5x of GCMSA's
 # (python benchmarks/model_sizes.py).
 default:
@@ -12,7 +13,18 @@ default:
   tau: 0.01
   policy_kwargs: "dict(net_arch=[192, 192])"
 roundup-3v1:
+  # Found by the Optuna study results/tuning/maddpg/optuna/maddpg_roundup-3v1 (8 trials of 300,000
+  # agent-steps, tuning n_envs, learning_rate, batch_size, gamma, noise_std): trial 3, success 0.58
+  # over 50 held-out episodes at 300k (the next best 0.52, 0.32 and 0.26; with 32 arenas 0.00).
   n_timesteps: !!float 1.2e6
+  n_envs: 4
+  learning_rate: !!float 2.045e-4
+  batch_size: 512
+  gamma: 0.95
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.0472
 roundup-4v1:
   n_timesteps: !!float 1.6e6
 roundup-6v2:

@@ -1,5 +1,6 @@
 # SB3 TD3 as parameter-shared independent learners on the roundup view (rl-baselines3-zoo format;
-# agent-steps). The settings of benchmarks/easy_learning.py: not tuned yet.
+# agent-steps). The default block is the settings of benchmarks/easy_learning.py; roundup-3v1 is
+# tuned, with the same tuner and budget as GCMSA and MADDPG (docs/results.md, "Tuning").
 default:
   policy: MlpPolicy
   n_timesteps: !!float 1.2e6
@@ -12,6 +13,17 @@ default:
   noise_type: normal
   noise_std: 0.1
   policy_kwargs: "dict(net_arch=[64, 64])"
+roundup-3v1:
+  # Found by the Optuna study results/tuning/td3/optuna/td3_roundup-3v1 (8 trials of 300,000
+  # agent-steps, tuning n_envs, learning_rate, batch_size, gamma, noise_std): trial 6, success 0.22
+  # over 50 held-out episodes at 300k (the next best 0.02; the default block scored 0.01-0.04 at 400k).
+  n_envs: 8
+  learning_rate: !!float 2.327e-3
+  batch_size: 512
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  noise_std: 0.0385
 roundup-4v1:
   n_timesteps: !!float 1.6e6
 roundup-6v2:

@@ -1,0 +1,12 @@
+policy: MlpPolicy
+n_envs: 8
+learning_rate: 0.001
+learning_starts: 5000
+batch_size: 256
+gamma: 0.95
+tau: 0.01
+alpha: 0.5
+lambda_scd: 0.2
+beta: 0.8
+policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8)
+n_timesteps: 1200000.0
