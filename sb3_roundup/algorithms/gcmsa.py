@@ -30,7 +30,8 @@ class GCMSA(CentralisedOffPolicyAlgorithm):
     A MADDPG-style learner (centralised critic, parameter-shared deterministic actor, joint replay)
     whose actor attends over the entities it observes (Eq. 20-22) and whose critic attends over the
     other agents and the targets (Eq. 23-24). Each agent carries a latent goal, a diagonal Gaussian:
-    local q(g | o_i) from the actor, global p(g | o, a) from the critic. The losses:
+    local q(g | o_i) from the actor, global p(g | o, a) from the critic; the actor acts on its local
+    cognition and each Q_i reads the global one (:mod:`sb3_roundup.policies.gcmsa`). The losses:
 
     * critic: TD (Eq. 27) + ``alpha`` * TCD, TCD = mean over k != i of KL(p_i || p_k) (Eq. 26, 28),
       + ``decoder_coef`` * the error of decoding the agent's target tokens from a sample of p_i
@@ -44,9 +45,9 @@ class GCMSA(CentralisedOffPolicyAlgorithm):
     :param lambda_scd: weight of the actor's self cognitive dissonance (Eq. 32; Table 2: lambda = 0.2).
     :param beta: weight of the actor's local team cognitive dissonance (Eq. 32; Table 2: 0.8).
     :param decoder_coef: weight of the target-token reconstruction from the global cognition (the
-        p(s_t | g_t) of Eq. 25), which keeps the KL terms from collapsing every latent to one
-        constant. Off (0) by default: on the easy setting it keeps the latent meaningful but halves
-        the success rate at a short budget (``docs/algorithms.md``); 1.0 turns it on.
+        p(s_t | g_t) of Eq. 25). Off (0) by default: with the cognition on the decision path it no
+        longer collapses without it; off the path (``cognition_on_path=False``) it kept the latent
+        meaningful but halved the easy setting's success rate (``docs/algorithms.md``). 1.0 turns it on.
     :param kwargs: the shared off-policy parameters, documented on :class:`~sb3_roundup.algorithms.maddpg.MADDPG`:
         ``learning_rate`` (Table 2: 0.001), ``buffer_size``, ``learning_starts``, ``batch_size``,
         ``tau``, ``gamma`` (Table 2: 0.95), ``train_freq``, ``gradient_steps``, ``action_noise``,
