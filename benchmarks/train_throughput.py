@@ -1,6 +1,10 @@
 """Training throughput: agent-steps per second of wall time, updates included, for GCMSA, MADDPG
-and SB3's TD3 on roundup-3v1 (native view, 8 arenas), all in one run, plus where GCMSA's update
-time goes. Writes the tables into ``BENCHMARKS.md`` between the ``train-throughput`` markers.
+and SB3's TD3 on roundup-3v1 (native view, 8 arenas), all in one run, where GCMSA's update time
+goes, and how GCMSA's and MADDPG's costs grow from 3 to 8 UAVs (the four presets). Writes the
+tables into ``BENCHMARKS.md`` between the ``train-throughput`` markers.
+
+The algorithms are timed in turns, a slice of each per round, so that a change in the machine's
+load during the run falls on all of them alike; the ratios are the medians over the rounds.
 
 Same hyperparameters where they apply: learning rate 1e-3, batch 256, one gradient step per
 VecEnv step (24 agent-steps), 1000 agent-steps of warm-up, gamma 0.95, TD3-style twin critics,
@@ -27,12 +31,15 @@ from stable_baselines3.common.vec_env import VecMonitor
 
 from sb3_roundup import GCMSA, MADDPG, make_vec_env
 from sb3_roundup.algorithms.base import frozen
+from sb3_roundup.env.config import SCENARIOS
+from sb3_roundup.zoo.algos import algo_class
+from sb3_roundup.zoo.hyperparams import build_experiment
 
 SHARED = dict(learning_rate=1e-3, batch_size=256, train_freq=1, gradient_steps=1, learning_starts=1000, gamma=0.95, seed=0)
 
 
-def build(name: str, n_envs: int):
-    env = make_vec_env("roundup-3v1", n_envs=n_envs, seed=0)
+def build(name: str, n_envs: int, env_id: str = "roundup-3v1"):
+    env = make_vec_env(env_id, n_envs=n_envs, seed=0)
     if name == "TD3":
         noise = NormalActionNoise(np.zeros(1), 0.1 * np.ones(1))
         return TD3("MlpPolicy", VecMonitor(env), policy_kwargs=dict(net_arch=[64, 64]), action_noise=noise, tau=0.01, **SHARED)
@@ -41,18 +48,73 @@ def build(name: str, n_envs: int):
     return GCMSA("MlpPolicy", env, **SHARED)
 
 
-def throughput(name: str, n_envs: int, steps: int) -> float:
-    model = build(name, n_envs)
-    model.learn(SHARED["learning_starts"] + 24 * 20)  # warm-up: buffer filled, first updates done
-    start = time.perf_counter()
-    model.learn(steps, reset_num_timesteps=False)
-    return steps / (time.perf_counter() - start)
+def warmed_up(name: str, n_envs: int, env_id: str = "roundup-3v1"):
+    """A model whose buffer holds the warm-up steps and which has made its first updates."""
+    model = build(name, n_envs, env_id)
+    model.learn(SHARED["learning_starts"] + model.env.num_envs * 20)
+    return model
+
+
+def recipe_model(algo: str):
+    """``algo`` as ``sb3-roundup train ALGO --env roundup-3v1`` builds it: its tuned yml block."""
+    experiment = build_experiment(algo, "roundup-3v1")
+    env = make_vec_env("roundup-3v1", n_envs=experiment.n_envs, seed=0)
+    env = env if algo in ("gcmsa", "maddpg") else VecMonitor(env)
+    model = algo_class(algo)(experiment.policy, env, seed=0, **experiment.algo_kwargs)
+    model.learn(experiment.algo_kwargs.get("learning_starts", 100) + env.num_envs * 20)
+    return model, experiment
+
+
+def timed_in_turns(models: dict, steps: int, rounds: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Train each model ``steps / rounds`` agent-steps per round, in turns; return each one's
+    agent-steps per second over all rounds and the median over rounds of its cost per agent-step
+    relative to the first model's."""
+    seconds = {name: [] for name in models}
+    for _ in range(rounds):
+        for name, model in models.items():
+            start = time.perf_counter()
+            model.learn(steps // rounds, reset_num_timesteps=False)
+            seconds[name].append(time.perf_counter() - start)
+    first = next(iter(models))
+    rates = {name: rounds * (steps // rounds) / sum(s) for name, s in seconds.items()}
+    cost = {name: float(np.median(np.array(s) / np.array(seconds[first]))) for name, s in seconds.items()}
+    return rates, cost
+
+
+def scaling(rounds: int, updates: int) -> list[list[str]]:
+    """Per preset: GCMSA's and MADDPG's milliseconds per gradient step (batch 256 arenas) and cost per
+    agent-step of training, relative to roundup-3v1, with GCMSA's cost over MADDPG's."""
+    rows, base = [], {}
+    for env_id in SCENARIOS:
+        models = {name: warmed_up(name, 8, env_id) for name in ("MADDPG", "GCMSA")}
+        agents = models["GCMSA"].n_agents
+        update_ms = {name: [] for name in models}
+        for _ in range(rounds):
+            for name, model in models.items():
+                start = time.perf_counter()
+                model.train(updates // rounds, SHARED["batch_size"])
+                update_ms[name].append((time.perf_counter() - start) * 1000 / (updates // rounds))
+        rates, cost = timed_in_turns(models, 8 * agents * 60, rounds)
+        ms = {name: float(np.median(v)) for name, v in update_ms.items()}
+        per_step = {name: 1.0 / rate for name, rate in rates.items()}
+        base = base or per_step
+        rows.append(
+            [
+                env_id,
+                str(agents),
+                f"{ms['MADDPG']:.1f}",
+                f"{ms['GCMSA']:.1f}",
+                f"{per_step['MADDPG'] / base['MADDPG']:.2f}x",
+                f"{per_step['GCMSA'] / base['GCMSA']:.2f}x",
+                f"{cost['GCMSA']:.2f}x",
+            ]
+        )
+    return rows
 
 
 def gcmsa_breakdown(repeats: int) -> dict[str, float]:
     """Milliseconds per gradient step in each phase of GCMSA's update (actor phase every policy_delay steps)."""
-    model = build("GCMSA", 8)
-    model.learn(SHARED["learning_starts"] + 24 * 20)
+    model = warmed_up("GCMSA", 8)
     logs: dict[str, list[float]] = defaultdict(list)
     phases = defaultdict(float)
     for _ in range(repeats):
@@ -83,6 +145,7 @@ def gcmsa_breakdown(repeats: int) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=24_000, help="agent-steps timed per algorithm (default 24000)")
+    parser.add_argument("--rounds", type=int, default=4, help="turns each algorithm is timed in (default 4)")
     parser.add_argument("--quick", action="store_true", help="2400 agent-steps each, print only")
     parser.add_argument(
         "--threads",
@@ -93,23 +156,60 @@ def main() -> None:
     args = parser.parse_args()
     th.set_num_threads(args.threads)
     steps = 2400 if args.quick else args.steps
-    rates = {}
-    for name in ("TD3", "MADDPG", "GCMSA"):
-        print(f"{name} ...", file=sys.stderr)
-        rates[name] = throughput(name, 8, steps)
+    print("roundup-3v1: MADDPG, GCMSA, TD3 in turns ...", file=sys.stderr)
+    models = {name: warmed_up(name, 8) for name in ("MADDPG", "GCMSA", "TD3")}
+    rates, cost = timed_in_turns(models, steps, args.rounds)
+    del models
+    print("the tuned recipes ...", file=sys.stderr)
+    recipes = {algo.upper(): recipe_model(algo) for algo in ("maddpg", "gcmsa", "td3")}
+    recipe_rates, recipe_cost = timed_in_turns({k: model for k, (model, _) in recipes.items()}, steps, args.rounds)
+    recipe_rows = [
+        [
+            name,
+            str(experiment.n_envs),
+            str(experiment.algo_kwargs["batch_size"]),
+            f"{recipe_rates[name]:,.0f}",
+            f"{recipe_cost[name]:.2f}x",
+            f"{experiment.n_timesteps / recipe_rates[name] / 60:.0f} min",
+        ]
+        for name, (_, experiment) in recipes.items()
+    ]
+    del recipes
+    print("GCMSA's update by phase ...", file=sys.stderr)
     phases = gcmsa_breakdown(20 if args.quick else 100)
+    print("3 to 8 UAVs ...", file=sys.stderr)
+    grows = scaling(2 if args.quick else args.rounds, 20 if args.quick else 100)
 
     lines = [
         f"Training throughput on roundup-3v1, native view with 8 arenas (24 slots), {steps:,} agent-steps timed "
-        "after warm-up, agent-steps per second of wall time with updates:",
+        f"after warm-up, timed in {args.rounds} turns; agent-steps per second of wall time with updates, and "
+        "cost per agent-step against MADDPG's (median over the turns):",
         "",
     ]
     header = ["algorithm", "agent-steps/s", "cost per agent-step vs MADDPG"]
-    lines += table(header, [[name, f"{rate:,.0f}", f"{rates['MADDPG'] / rate:.2f}x"] for name, rate in rates.items()])
+    lines += table(header, [[name, f"{rates[name]:,.0f}", f"{cost[name]:.2f}x"] for name in ("TD3", "MADDPG", "GCMSA")])
+    lines += [
+        "",
+        "As `sb3-roundup train ALGO --env roundup-3v1` trains them, each with its tuned block of "
+        "`zoo/hyperparams` (own arenas and batch; one gradient step per VecEnv step, so fewer arenas "
+        "mean more updates per agent-step), timed in turns the same way:",
+        "",
+    ]
+    header = ["recipe", "arenas", "batch", "agent-steps/s", "cost per agent-step vs MADDPG", "1.2M agent-steps at this rate"]
+    lines += table(header, recipe_rows)
     lines += ["", "GCMSA's update, ms per gradient step by phase (batch 256 arenas x 3 agents):", ""]
     lines += table(["phase", "ms"], [[name, f"{ms:.2f}"] for name, ms in phases.items()])
+    lines += [
+        "",
+        "From 3 to 8 UAVs: the default networks on each preset, 8 arenas, batch 256 arenas, one gradient "
+        "step per VecEnv step (so 8 x N agent-steps per update); ms per gradient step, cost per agent-step "
+        "of training relative to roundup-3v1, and GCMSA's cost per agent-step over MADDPG's:",
+        "",
+    ]
+    header = ["preset", "UAVs", "MADDPG ms/update", "GCMSA ms/update", "MADDPG cost", "GCMSA cost", "GCMSA / MADDPG"]
+    lines += table(header, grows)
     lines += footer(
-        f"python benchmarks/train_throughput.py --steps {steps} --threads {args.threads}",
+        f"python benchmarks/train_throughput.py --steps {steps} --rounds {args.rounds} --threads {args.threads}",
         f"torch {th.__version__} ({th.get_num_threads()} threads)",
     )
     publish(lines, "train-throughput", args.quick)

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from sb3_roundup.env.config import SCENARIOS, RoundupConfig, make_config
+from sb3_roundup.env.starts import START_CASES, start_options
 from sb3_roundup.evaluation import HELDOUT_SEED, JointPolicy, random_policy, record_episode, run_episodes
 
 #: Controllers that need no training, by name.
@@ -90,9 +91,11 @@ def cmd_enjoy(args: argparse.Namespace) -> None:
     _check_new_file(args.gif, args.overwrite)
     _check_new_file(args.png, args.overwrite)
     config = make_config(args.env, **_env_kwargs(args))
-    episode = record_episode(config, _policy(args, args.env, config), seed=args.seed)
+    (options,) = start_options(config, args.start, 1, seed=args.seed)
+    episode = record_episode(config, _policy(args, args.env, config), seed=args.seed, options=options)
     outcome = "success" if episode.success else "failure"
-    print(f"{args.algo} on {args.env} (seed {args.seed}): {outcome} after {episode.length} steps, ", end="")
+    where = "" if args.start == "anywhere" else f", target start: {args.start}"
+    print(f"{args.algo} on {args.env} (seed {args.seed}{where}): {outcome} after {episode.length} steps, ", end="")
     print(f"team episode reward {episode.team_reward:.2f}")
     from sb3_roundup.env.render import save_animation, save_trajectory_plot
 
@@ -110,16 +113,20 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     results = []
     for scenario in args.env:
         config = make_config(scenario, **_env_kwargs(args))
-        stats = run_episodes(config, _policy(args, scenario, config), args.n_episodes, seed=args.seed)
-        s = {"algo": args.algo, "env": scenario, "seed": args.seed, **stats.summary()}
-        results.append(s)
-        if not args.json:
-            lo, hi = s["success_ci95"]
-            print(
-                f"{args.algo} {scenario}: success {s['success_rate']:.2f} (95% CI {lo:.2f}-{hi:.2f}) "
-                f"over {s['episodes']} episodes, team reward {s['mean_team_reward']:.1f} +- {s['std_team_reward']:.1f}, "
-                f"length {s['mean_length']:.0f}"
-            )
+        policy = _policy(args, scenario, config)
+        for start in args.starts:
+            options = start_options(config, start, args.n_episodes, seed=args.seed)
+            stats = run_episodes(config, policy, args.n_episodes, seed=args.seed, options=options)
+            s = {"algo": args.algo, "env": scenario, "starts": start, "seed": args.seed, **stats.summary()}
+            results.append(s)
+            if not args.json:
+                lo, hi = s["success_ci95"]
+                where = "" if start == "anywhere" else f" (targets start at {'an edge' if start == 'edge' else 'a corner'})"
+                print(
+                    f"{args.algo} {scenario}{where}: success {s['success_rate']:.2f} (95% CI {lo:.2f}-{hi:.2f}) "
+                    f"over {s['episodes']} episodes, team reward {s['mean_team_reward']:.1f} +- {s['std_team_reward']:.1f}, "
+                    f"length {s['mean_length']:.0f}"
+                )
     if args.json:
         print(json.dumps(results if len(results) > 1 else results[0], indent=2))
 
@@ -154,6 +161,7 @@ def cmd_train(args: argparse.Namespace) -> None:
             hyperparams_folder=args.conf_folder,
             n_startup_trials=args.n_startup_trials,
             max_total_trials=args.max_total_trials,
+            enqueue=[parse_overrides(pairs) for pairs in args.enqueue_trial or []],
             device=args.device,
             verbose=args.verbose,
         )
@@ -268,6 +276,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_model_choice(p)
     p.add_argument("--env", default="roundup-3v1", choices=sorted(SCENARIOS), help="scenario")
     p.add_argument("--seed", type=int, default=0, help="episode seed")
+    p.add_argument(
+        "--start", default="anywhere", choices=START_CASES, help="where the targets start (Fig. 4; default the env's draw)"
+    )
     p.add_argument("--gif", help="write the episode as an animated GIF here")
     p.add_argument("--png", help="write the trajectory plot (Fig. 8-10 style) here")
     p.add_argument("--every", type=int, default=2, help="GIF frame every N steps (default 2)")
@@ -285,6 +296,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=HELDOUT_SEED,
         help=f"episode k is seeded with seed + k (default {HELDOUT_SEED:,}: compare's held-out episodes, "
         "apart from every training arena and training-time evaluation)",
+    )
+    p.add_argument(
+        "--starts",
+        nargs="+",
+        default=["anywhere"],
+        choices=START_CASES,
+        help="where the targets start: anywhere (the env's draw, default), at an edge, in a corner (Fig. 4, Figs. 9-10)",
     )
     p.add_argument("--env-kwargs", help="RoundupConfig overrides as JSON")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
@@ -330,6 +348,13 @@ def build_parser() -> argparse.ArgumentParser:
     tuning.add_argument("--n-evaluations", type=int, default=4, help="evaluations per trial, reported for pruning")
     tuning.add_argument("--n-startup-trials", type=int, default=10, help="random trials before TPE and pruning start")
     tuning.add_argument("--max-total-trials", type=int, help="stop once the study (all workers) has this many trials")
+    tuning.add_argument(
+        "--enqueue-trial",
+        nargs="+",
+        action="append",
+        metavar="PARAM:VALUE",
+        help="try these parameters (names as in trials.csv) first; repeat for more trials; the rest are sampled",
+    )
     tuning.add_argument("--study-name", help="default ALGO_ENV; the same name on the same storage is the same study")
     tuning.add_argument(
         "--storage", help="RDB URL (postgresql://...) or journal file (.log) shared by workers; default a SQLite file"

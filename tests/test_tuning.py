@@ -92,6 +92,33 @@ def test_max_total_trials_caps_the_study_whatever_n_trials_says(tmp_path):
     assert len(study.trials) == 2
 
 
+def test_enqueued_trial_runs_first_once_and_the_rest_is_sampled(tmp_path):
+    kwargs = dict(log_folder=tmp_path, verbose=0, pruner="none", sampler="random", **{**BUDGET, "n_evaluations": 1})
+    enqueue = [{"learning_rate": 2e-3, "noise_std": 0.187}]
+    study = optimize("maddpg", ENV, n_trials=2, enqueue=enqueue, **kwargs)
+    first, second = study.trials
+    assert first.params["learning_rate"] == 2e-3 and first.params["noise_std"] == 0.187
+    assert "gamma" in first.params  # left out of the set: sampled
+    assert second.params["learning_rate"] != 2e-3
+    study = optimize("maddpg", ENV, n_trials=1, enqueue=enqueue, **kwargs)  # a rerun does not repeat it
+    assert [t.params["learning_rate"] for t in study.trials].count(2e-3) == 1
+
+
+@pytest.mark.parametrize(
+    "params, message",
+    [
+        ({"alpha": 0.5}, r"enqueued parameter 'alpha' is not tuned by this study: it tunes \['gamma', 'learning_rate'"),
+        ({"gamma": 0.97}, r"enqueued gamma=0.97 is not one of the choices \[0.9, 0.95, 0.98, 0.99\]"),
+        ({"learning_rate": 0.1}, r"enqueued learning_rate=0.1 is outside \[0.0001, 0.003\]"),
+        ({"n_envs": 8}, r"enqueued parameter 'n_envs' is not tuned"),  # fixed by the overrides
+    ],
+)
+def test_enqueued_trial_outside_the_space_is_refused_before_any_training(tmp_path, params, message):
+    with pytest.raises(ValueError, match=message):
+        optimize("maddpg", ENV, n_trials=1, enqueue=[params], log_folder=tmp_path, verbose=0, **BUDGET)
+    assert not (tmp_path / "maddpg").exists()
+
+
 def test_bad_combination_is_a_pruned_trial_not_a_crash(tmp_path):
     overrides = {**TINY, "policy_kwargs": "dict(embed_dim=30, n_heads=4)"}  # 4 heads do not divide 30
     study = optimize("gcmsa", ENV, n_trials=1, log_folder=tmp_path, verbose=0, **{**BUDGET, "overrides": overrides})

@@ -52,6 +52,7 @@ from typing import Any
 import optuna
 import torch as th
 import yaml
+from optuna.distributions import BaseDistribution, CategoricalDistribution, FloatDistribution, IntDistribution
 from optuna.pruners import BasePruner, MedianPruner, NopPruner, SuccessiveHalvingPruner
 from optuna.samplers import BaseSampler, RandomSampler, TPESampler
 from optuna.trial import FrozenTrial, Trial, TrialState
@@ -299,6 +300,48 @@ class _FixedKeys:
 
     def suggest_int(self, name: str, low: int, high: int, **kwargs: Any) -> int:
         return self._fixed.get(name, low) if self._skip(name) else self._trial.suggest_int(name, low, high, **kwargs)
+
+
+class _SpaceRecorder:
+    """A stand-in trial that records the distribution of every parameter a search space suggests."""
+
+    def __init__(self) -> None:
+        self.distributions: dict[str, BaseDistribution] = {}
+
+    def suggest_categorical(self, name: str, choices: Any) -> Any:
+        self.distributions[name] = CategoricalDistribution(choices)
+        return choices[0]
+
+    def suggest_float(self, name: str, low: float, high: float, *, log: bool = False, step: float | None = None) -> float:
+        self.distributions[name] = FloatDistribution(low, high, log=log, step=step)
+        return low
+
+    def suggest_int(self, name: str, low: int, high: int, *, log: bool = False, step: int = 1) -> int:
+        self.distributions[name] = IntDistribution(low, high, log=log, step=step)
+        return low
+
+
+def tuned_distributions(algo: str, overrides: dict[str, Any] | None = None) -> dict[str, BaseDistribution]:
+    """The parameters a study of ``algo`` tunes with these ``overrides`` fixed, and their ranges."""
+    recorder = _SpaceRecorder()
+    HYPERPARAMS_SAMPLER[algo](_FixedKeys(recorder, dict(overrides or {})))  # type: ignore[arg-type]
+    return recorder.distributions
+
+
+def check_enqueued(params: dict[str, Any], distributions: dict[str, BaseDistribution]) -> None:
+    """Refuse an enqueued trial that names a parameter the study does not tune, or leaves its range.
+
+    :raises ValueError: naming the parameter, its value and what is allowed.
+    """
+    for name, value in params.items():
+        if name not in distributions:
+            raise ValueError(f"enqueued parameter {name!r} is not tuned by this study: it tunes {sorted(distributions)}")
+        dist = distributions[name]
+        if isinstance(dist, CategoricalDistribution):
+            if value not in dist.choices:
+                raise ValueError(f"enqueued {name}={value!r} is not one of the choices {list(dist.choices)}")
+        elif not (isinstance(value, (int, float)) and dist.low <= value <= dist.high):  # type: ignore[attr-defined]
+            raise ValueError(f"enqueued {name}={value!r} is outside [{dist.low}, {dist.high}]")  # type: ignore[attr-defined]
 
 
 def _trial_env(experiment: Experiment, seed: int) -> VecEnv:
@@ -566,6 +609,7 @@ def optimize(
     hyperparams_folder: str | Path | None = None,
     n_startup_trials: int = 10,
     max_total_trials: int | None = None,
+    enqueue: list[dict[str, Any]] | None = None,
     device: str = "cpu",
     verbose: int = 1,
 ) -> optuna.Study:
@@ -598,11 +642,15 @@ def optimize(
         pruner prunes.
     :param max_total_trials: stop this worker once the study has that many finished or running
         trials (all workers together), whatever ``n_trials`` says.
+    :param enqueue: parameter sets (names as in ``trials.csv``) to try before the sampler's own, as the
+        first of this worker's ``n_trials``; the parameters a set leaves out are sampled. A set the
+        study already holds is not added again, so a rerun does not repeat it. For trying one
+        algorithm's best settings on another, so no study misses a region another one found.
     :param device: torch device of the models.
     :param verbose: 0 quiet; 1 a line per trial and the summary; 2 also every evaluation and SB3's logs.
     :return: the study (``study.best_trial``, ``study.trials``, ...).
-    :raises ValueError: for an unknown algorithm, env, sampler or pruner, a bad hyperparameter file or
-        override, an unreachable storage (one line naming it), or a study made with another setting.
+    :raises ValueError: for an unknown algorithm, env, sampler or pruner, a bad hyperparameter file,
+        override or enqueued parameter, an unreachable storage (one line naming it), or a study made with another setting.
     """
     algo_class(algo)
     if n_trials < 1 or n_jobs < 1 or n_evaluations < 1 or eval_episodes < 1:
@@ -613,6 +661,9 @@ def optimize(
     env_kwargs, overrides = dict(env_kwargs or {}), dict(overrides or {})
     base = build_experiment(algo, env_id, overrides, env_kwargs, hyperparams_folder)  # bad files and overrides fail now
     n_timesteps = base.n_timesteps if n_timesteps is None else int(n_timesteps)
+    distributions = tuned_distributions(algo, overrides)
+    for params in enqueue or []:
+        check_enqueued(params, distributions)
     if n_timesteps < n_evaluations:
         raise ValueError(f"n_timesteps={n_timesteps} is invalid: must be >= n_evaluations={n_evaluations}")
     study_name = study_name or f"{algo}_{env_id}"
@@ -632,6 +683,8 @@ def optimize(
             make_pruner(pruner, n_startup_trials, n_evaluations),
             setting,
         )
+        for params in enqueue or []:
+            study.enqueue_trial(params, skip_if_exists=True)
         objective = _objective(setting, hyperparams_folder, seed, device, verbose, worker)
         callbacks: list[Callable[[optuna.Study, FrozenTrial], None]] = [_print_trial] if verbose else []
         if max_total_trials is not None:

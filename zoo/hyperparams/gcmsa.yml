@@ -18,7 +18,9 @@ roundup-3v1:
   # Found by the Optuna study results/tuning/gcmsa/optuna/gcmsa_roundup-3v1 (8 trials of 300,000
   # agent-steps, tuning n_envs, learning_rate, batch_size, gamma, noise_std; the paper's alpha,
   # lambda, beta kept): trial 5, success 0.96 over 50 held-out episodes at 300k (the next best 0.90
-  # and 0.74; the first recipe's 1e-3 / 256 / 0.95 reached 0.66 at 300k in its 1.2M run).
+  # and 0.74; the first recipe's 1e-3 / 256 / 0.95 reached 0.66 at 300k in its 1.2M run). TD3's
+  # best setting, enqueued as trial 8, scored 0.98, one episode more: kept at trial 5, which is
+  # also MADDPG's best, so that both train with identical hyperparameters (docs/results.md).
   n_timesteps: !!float 1.2e6
   learning_rate: !!float 1.955e-3
   batch_size: 512

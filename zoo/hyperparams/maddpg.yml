@@ -14,17 +14,19 @@ default:
   policy_kwargs: "dict(net_arch=[192, 192])"
 roundup-3v1:
   # Found by the Optuna study results/tuning/maddpg/optuna/maddpg_roundup-3v1 (8 trials of 300,000
-  # agent-steps, tuning n_envs, learning_rate, batch_size, gamma, noise_std): trial 3, success 0.58
-  # over 50 held-out episodes at 300k (the next best 0.52, 0.32 and 0.26; with 32 arenas 0.00).
+  # agent-steps, tuning n_envs, learning_rate, batch_size, gamma, noise_std, then GCMSA's and TD3's
+  # best settings enqueued as trials 8 and 9): trial 8, GCMSA's best setting, success 0.94 over 50
+  # held-out episodes at 300k (its own search's best, trial 3, 0.58; TD3's setting 0.34). The same
+  # block as GCMSA's, so the 5-seed comparison trains both with identical hyperparameters.
   n_timesteps: !!float 1.2e6
-  n_envs: 4
-  learning_rate: !!float 2.045e-4
+  n_envs: 8
+  learning_rate: !!float 1.955e-3
   batch_size: 512
-  gamma: 0.95
+  gamma: 0.98
   train_freq: 1
   gradient_steps: 1
   noise_type: normal
-  noise_std: 0.0472
+  noise_std: 0.187
 roundup-4v1:
   n_timesteps: !!float 1.6e6
 roundup-6v2:

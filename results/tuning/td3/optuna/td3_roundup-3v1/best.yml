@@ -1,4 +1,4 @@
-# From Optuna study 'td3_roundup-3v1': trial 6, the best of 8 trials (6 complete, 2 pruned),
+# From Optuna study 'td3_roundup-3v1': trial 6, the best of 9 trials (7 complete, 2 pruned),
 # 300,000 agent-steps per trial; success rate 0.22 (team reward -184.1) over 50 held-out episodes, value 0.2235.
 # Keys drawn from the search space: batch_size, gamma, learning_rate, n_envs, noise_std, noise_type.
 roundup-3v1: {policy: MlpPolicy, n_timesteps: 1200000.0, n_envs: 8, learning_rate: 0.0023271063439261413,
