@@ -33,6 +33,35 @@ def test_a_shipped_model_replays_its_card(algo, env_id):
     assert abs(stats.success_rate - card["success_rate"]) <= 0.05
 
 
+@pytest.mark.parametrize("env_id", [env for algo, env in shipped_models() if algo == "gcmsa"])
+def test_a_shipped_gcmsa_acts_on_its_goal_cognition(env_id):
+    """In a trained GCMSA the cognition does work: its action is the MIP on the local cognition's
+    mean, and moving the latent by the spread the cognition has across real states moves the action."""
+    import torch as th
+
+    from sb3_roundup import make_vec_env
+
+    model = load_pretrained("gcmsa", env_id)
+    assert model.policy.cognition_on_path
+    env = make_vec_env(env_id, n_envs=16, seed=5)
+    obs = env.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(40):  # into the episode, where targets are found and chased
+        obs, *_ = env.step(model.predict(obs, deterministic=True)[0] + rng.normal(0, 0.3, (env.num_envs, 1)))
+    actor = model.actor.train(False)
+    with th.no_grad():
+        obs = th.as_tensor(obs, dtype=th.float32)
+        own, _, _ = actor.encoder(obs)
+        latent = actor(obs).cognition.mean
+        actions = actor(obs, extras=False).actions
+        assert th.allclose(actions, actor.act(own, latent), atol=1e-6)
+        spread = latent.std(dim=0)
+        assert spread.mean() > 1e-2, "the cognition is the same in every state"
+        others = latent[th.randperm(len(latent), generator=th.Generator().manual_seed(0))]  # another state's cognition
+        moved = actor.act(own, others)
+    assert (moved - actions).abs().mean() > 0.05
+
+
 def test_a_missing_model_names_the_shipped_ones():
     with pytest.raises(ValueError, match=r"no shipped model for gcmsa on roundup-9v9; shipped: "):
         load_pretrained("gcmsa", "roundup-9v9")

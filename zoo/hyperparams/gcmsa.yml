@@ -1,7 +1,8 @@
 # GCMSA on the roundup presets (rl-baselines3-zoo format; step counts are agent-steps).
 # The default block is the first recipe, as measured in docs/algorithms.md (benchmarks/easy_learning.py
 # --setting full); roundup-3v1 is tuned, with the same tuner and budget as MADDPG and TD3
-# (docs/results.md, "Tuning"). n_timesteps is the paper's budget, 2000 episodes of 200 steps x N UAVs.
+# (docs/results.md, "Tuning"), and the other presets take its block untuned. n_timesteps is the
+# paper's budget, 2000 episodes of 200 steps x N UAVs.
 default:
   policy: MlpPolicy
   n_envs: 8
@@ -31,7 +32,34 @@ roundup-3v1:
   noise_std: 0.187
 roundup-4v1:
   n_timesteps: !!float 1.6e6
+  # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
+  n_envs: 8
+  learning_rate: !!float 1.955e-3
+  batch_size: 512
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.187
 roundup-6v2:
   n_timesteps: !!float 2.4e6
+  # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
+  n_envs: 8
+  learning_rate: !!float 1.955e-3
+  batch_size: 512
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.187
 roundup-8v2:
   n_timesteps: !!float 3.2e6
+  # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
+  n_envs: 8
+  learning_rate: !!float 1.955e-3
+  batch_size: 512
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.187

@@ -1,6 +1,7 @@
 # MADDPG (agent-centred critic) on the roundup presets (rl-baselines3-zoo format; agent-steps).
 # The default block is the first recipe (GCMSA's training settings); roundup-3v1 is tuned, with the
-# same tuner and budget as GCMSA and TD3 (docs/results.md, "Tuning").
+# same tuner and budget as GCMSA and TD3 (docs/results.md, "Tuning"), and the other presets take
+# its block untuned, as GCMSA does.
 # On the two-target presets the critic is narrowed to keep its size within 1.5x of GCMSA's
 # (python benchmarks/model_sizes.py).
 default:
@@ -29,9 +30,36 @@ roundup-3v1:
   noise_std: 0.187
 roundup-4v1:
   n_timesteps: !!float 1.6e6
+  # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
+  n_envs: 8
+  learning_rate: !!float 1.955e-3
+  batch_size: 512
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.187
 roundup-6v2:
   n_timesteps: !!float 2.4e6
+  # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
+  n_envs: 8
+  learning_rate: !!float 1.955e-3
+  batch_size: 512
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.187
   policy_kwargs: "dict(net_arch=dict(pi=[192, 192], qf=[128, 128]))"
 roundup-8v2:
   n_timesteps: !!float 3.2e6
+  # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
+  n_envs: 8
+  learning_rate: !!float 1.955e-3
+  batch_size: 512
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.187
   policy_kwargs: "dict(net_arch=dict(pi=[192, 192], qf=[128, 128]))"

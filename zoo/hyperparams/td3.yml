@@ -16,7 +16,8 @@ default:
 roundup-3v1:
   # Found by the Optuna study results/tuning/td3/optuna/td3_roundup-3v1 (8 trials of 300,000
   # agent-steps, tuning n_envs, learning_rate, batch_size, gamma, noise_std): trial 6, success 0.22
-  # over 50 held-out episodes at 300k (the next best 0.02; the default block scored 0.01-0.04 at 400k).
+  # over 50 held-out episodes at 300k (the next best 0.02; the default block scored 0.01-0.04 at 400k;
+  # GCMSA's and MADDPG's shared best, enqueued as trial 8, 0.18).
   n_envs: 8
   learning_rate: !!float 2.327e-3
   batch_size: 512
