@@ -231,7 +231,7 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     assert results_again[0].success == results[0].success  # the held-out scores, read back
 
     # A named variant trains as its algorithm with its overrides, and only such a run is reused for it.
-    compare(["gcmsa-no-consistency"], "roundup-3v1", **{**kwargs, "seeds": 1})
+    variant_out, _ = compare(["gcmsa-no-consistency"], "roundup-3v1", **{**kwargs, "seeds": 1})
     args = yaml.safe_load((tmp_path / "gcmsa" / "roundup-3v1_1" / "roundup-3v1" / "args.yml").read_text())
     assert args["hyperparams"] == {"alpha": 0.0, "lambda_scd": 0.0, "beta": 0.0}
     assert finished_run(tmp_path, "gcmsa", "roundup-3v1", 0, 480) is None  # not a run of plain gcmsa
@@ -244,6 +244,15 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
             comparison=out / "results.json",
             why="x",
         )
+    # A variant's run ships with the comparison that holds it: its card lists the variant's seeds.
+    variant = ship(
+        tmp_path / "gcmsa" / "roundup-3v1_1",
+        n_episodes=2,
+        zoo_folder=tmp_path / "zoo",
+        comparison=variant_out / "results.json",
+        why="the only seed",
+    )
+    assert "| 0 | roundup-3v1_1 |" in (variant / "README.md").read_text()
 
     mean, low, high = mean_interval([0.2, 0.4, 0.9, 0.5])
     assert low < mean < high and mean == pytest.approx(0.5)

@@ -135,12 +135,14 @@ def ship(
 
 
 def _comparison_seeds(results_file: Path, algo: str, run: Path) -> dict[str, Any]:
-    """The held-out scores of every seed of ``algo`` in a ``compare`` output, which must include ``run``."""
+    """The held-out scores of every seed of the ``compare`` row (``algo`` or one of its variants, such as
+    ``gcmsa-no-consistency``) that holds ``run``."""
     results = json.loads(results_file.read_text())
-    runs = results["runs"].get(algo, [])
-    if run.resolve() not in [Path(r).resolve() for r in runs]:
-        raise ValueError(f"{results_file} has no run {run} of {algo}; its {algo} runs are {runs}")
-    row = next(r for r in results["rows"] if r["algo"] == algo)
+    holding = [name for name, runs in results["runs"].items() if run.resolve() in [Path(r).resolve() for r in runs]]
+    if not holding:
+        raise ValueError(f"{results_file} has no run {run} of {algo}; its {algo} runs are {results['runs'].get(algo, [])}")
+    runs = results["runs"][holding[0]]
+    row = next(r for r in results["rows"] if r["algo"] == holding[0])
     return {
         "comparison": str(results_file),
         "episodes": results["episodes"],
