@@ -259,6 +259,20 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     assert mean_interval([0.3]) == (0.3, 0.3, 0.3)
 
 
+def test_success_over_training_is_the_area_under_the_curve_over_its_span():
+    from sb3_roundup.zoo.compare import success_over_training
+
+    def curve(steps, success):
+        return {"timesteps": np.array(steps), "success": np.array(success, dtype=float)}
+
+    # Trapezoids: 0 -> 1 over the first 100 steps (area 50), then 1 for 200 steps (200): 250 / 300.
+    assert success_over_training(curve([100, 200, 400], [0.0, 1.0, 1.0])) == pytest.approx(250 / 300)
+    # Learning earlier is a larger area, for the same final success.
+    assert success_over_training(curve([100, 200, 400], [1.0, 1.0, 1.0])) == 1.0
+    assert success_over_training(curve([100, 200, 400], [0.0, 0.0, 1.0])) == pytest.approx(100 / 300)
+    assert success_over_training(curve([100], [0.4])) == pytest.approx(0.4)
+
+
 def test_gcmsa_logs_its_cognition_metrics_and_plot_draws_them(tmp_path, capsys):
     main(["train", "gcmsa", "-n", "1200", "-f", str(tmp_path), "--verbose", "0", *QUICK])
     run = tmp_path / "gcmsa" / "roundup-3v1_1"

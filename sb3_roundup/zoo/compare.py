@@ -7,6 +7,10 @@ resamples, fixed seed). rliable, which rl-zoo's ``--rliable`` plots use, compute
 bootstrap, but its release pins ``arch < 8``, and arch 7 does not import with pandas 3.
 A built-in controller (``scripted``, ``random``) has no training seeds: its row is its success over
 the episodes, with a Wilson interval, and a dashed line in the success figure.
+
+Besides the final model's held-out success, each trained algorithm's row has its mean success
+over the training-time evaluations (the area under its Fig. 13 curve, divided by the budget's
+length): how early it learns, which the final score cannot show once every learner solves a preset.
 """
 
 from __future__ import annotations
@@ -187,17 +191,28 @@ def compare(
     return out, results
 
 
+def success_over_training(curve: dict[str, np.ndarray]) -> float:
+    """A run's mean success over its training-time evaluations: the area under its success curve
+    (trapezoids, from the first evaluation to the last) over the steps it spans."""
+    steps, success = curve["timesteps"].astype(float), curve["success"].astype(float)
+    if len(steps) < 2:
+        return float(success.mean())
+    area = ((success[1:] + success[:-1]) / 2 * np.diff(steps)).sum()
+    return float(area / (steps[-1] - steps[0]))
+
+
 def table_rows(results: list[AlgoResult]) -> list[dict[str, Any]]:
     rows = []
     for r in results:
+        row: dict[str, Any] = {"algo": r.algo, "seeds": len(r.success)}
         if r.controller_summary is not None:
-            success = (r.success[0], *r.controller_summary["success_ci95"])
-            reward = (r.team_reward[0], r.team_reward[0], r.team_reward[0])
+            row["success"] = (r.success[0], *r.controller_summary["success_ci95"])
+            row["team_reward"] = (r.team_reward[0], r.team_reward[0], r.team_reward[0])
+            row["success_over_training"] = None
         else:
-            success, reward = mean_interval(r.success), mean_interval(r.team_reward)
-        rows.append(
-            {"algo": r.algo, "seeds": len(r.success), "success": success, "team_reward": reward, "per_seed": r.success}
-        )
+            row["success"], row["team_reward"] = mean_interval(r.success), mean_interval(r.team_reward)
+            row["success_over_training"] = mean_interval([success_over_training(c) for c in r.curves])
+        rows.append(row | {"per_seed": r.success})
     return rows
 
 
@@ -205,16 +220,19 @@ def _write_table(out: Path, env_id: str, results: list[AlgoResult], n_episodes: 
     rows = table_rows(results)
     lines = [
         f"Held-out evaluation on {env_id}: {n_episodes} episodes per seed (episode k seeded with {HELDOUT_SEED} + k); "
-        "mean over training seeds with its 95% bootstrap interval (controllers: over episodes, Wilson interval).",
+        "mean over training seeds with its 95% bootstrap interval (controllers: over episodes, Wilson interval). "
+        "Success over training: each seed's mean success over its training-time evaluations (the area under "
+        "Fig. 13's curve over the steps it spans).",
         "",
-        "| algorithm | seeds | success [95% CI] | team reward [95% CI] | success per seed |",
-        "|---|---:|---:|---:|---|",
+        "| algorithm | seeds | success [95% CI] | team reward [95% CI] | success over training [95% CI] | success per seed |",
+        "|---|---:|---:|---:|---:|---|",
     ]
     for row in rows:
-        s, t = row["success"], row["team_reward"]
+        s, t, a = row["success"], row["team_reward"], row["success_over_training"]
         per_seed = " / ".join(f"{v:.2f}" for v in row["per_seed"])
         success, reward = f"{s[0]:.2f} [{s[1]:.2f}, {s[2]:.2f}]", f"{t[0]:.1f} [{t[1]:.1f}, {t[2]:.1f}]"
-        lines.append(f"| {row['algo']} | {row['seeds']} | {success} | {reward} | {per_seed} |")
+        over_training = "" if a is None else f"{a[0]:.2f} [{a[1]:.2f}, {a[2]:.2f}]"
+        lines.append(f"| {row['algo']} | {row['seeds']} | {success} | {reward} | {over_training} | {per_seed} |")
     with atomic_file(out / "table.md", mode="w") as file:
         file.write("\n".join(lines) + "\n")
     with atomic_file(out / "results.json", mode="w") as file:
