@@ -19,7 +19,9 @@ from sb3_roundup.zoo.models import load_for_scenario
 from sb3_roundup.zoo.train import run_folder_for
 from sb3_roundup.zoo.training_log import read_training_log
 
-#: A short, cheap run: 20-step episodes, 2 arenas, frequent checkpoints and evaluations.
+#: A short, cheap run: 20-step episodes, 2 arenas, frequent checkpoints and evaluations, and a
+#: replay buffer small enough that each checkpoint's copy of it is quick to write (the default
+#: million agent-steps pickle to 230 MB, every 600 steps here).
 QUICK = [
     "--env-kwargs",
     '{"max_steps": 20}',
@@ -27,6 +29,7 @@ QUICK = [
     "learning_starts:200",
     "n_envs:2",
     "batch_size:32",
+    "buffer_size:20000",
     "--eval-episodes",
     "4",
     "--eval-freq",
@@ -152,7 +155,15 @@ def test_a_killed_run_resumes_in_place_without_a_seam(tmp_path):
 
 def test_ctrl_c_saves_the_model_and_a_checkpoint_and_exits_cleanly(tmp_path):
     args = ["train", "maddpg", "-n", "100000", "-f", str(tmp_path), *QUICK]
-    process = subprocess.Popen(cli(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Ctrl-C as in a terminal, even where the test runs in the background (which ignores SIGINT,
+    # and a child inherits that).
+    process = subprocess.Popen(
+        cli(*args),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     folder = tmp_path / "maddpg" / "roundup-3v1_1"
     wait_for_checkpoint(folder, 600, process)
     process.send_signal(signal.SIGINT)
