@@ -71,3 +71,31 @@ def test_bad_arguments():
     empty = JointReplayBuffer(100, box, spaces.Box(-1, 1, (1,)), n_envs=6, n_agents=3)
     with pytest.raises(RuntimeError, match="empty"):
         empty.sample(4)
+
+
+def test_a_pickled_buffer_holds_only_its_written_rows_and_loads_whole():
+    import pickle
+
+    from sb3_roundup.algorithms.joint_buffer import _STORAGE
+
+    buffer = filled_buffer(steps=50)
+    data = pickle.dumps(buffer)
+    assert len(data) < 0.1 * sum(getattr(buffer, name).nbytes for name in _STORAGE)  # 50 of 1000 rows
+    loaded = pickle.loads(data)
+    assert (loaded.pos, loaded.full, loaded.buffer_size) == (buffer.pos, buffer.full, buffer.buffer_size)
+    for name in _STORAGE:
+        assert np.array_equal(getattr(loaded, name), getattr(buffer, name)), name
+        assert getattr(loaded, name).dtype == getattr(buffer, name).dtype, name
+    assert not hasattr(loaded, "_written_rows")
+    n_slots = N_ARENAS * N_AGENTS
+    zeros = np.zeros(n_slots)
+    loaded.add(encoded(50, n_slots), encoded(51, n_slots), zeros[:, None], zeros, zeros, [{}] * n_slots)
+    assert loaded.pos == 51 and loaded.observations[50, 0, 0] == 50  # it goes on filling where it was
+
+    # A buffer pickled whole (before trimming existed, or full) loads as it was.
+    old = pickle.loads(pickle.dumps(buffer.__dict__))
+    legacy = JointReplayBuffer.__new__(JointReplayBuffer)
+    legacy.__setstate__(old)
+    assert all(np.array_equal(getattr(legacy, n), getattr(buffer, n)) for n in _STORAGE)
+    wrapped = filled_buffer(steps=1001)
+    assert wrapped.full and len(pickle.dumps(wrapped)) > sum(getattr(wrapped, n).nbytes for n in _STORAGE)

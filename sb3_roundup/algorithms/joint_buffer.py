@@ -16,6 +16,9 @@ from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
+#: The arrays of SB3's ReplayBuffer that hold one row per time step.
+_STORAGE = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
 
 class JointReplayBufferSamples(NamedTuple):
     """A batch of joint transitions: observations ``(B, N, obs_dim)``, actions ``(B, N, act_dim)``,
@@ -82,3 +85,22 @@ class JointReplayBuffer(ReplayBuffer):
             self._normalize_reward(self.rewards[times, slots], env)[..., None],
         )
         return JointReplayBufferSamples(*(self.to_torch(x).float() for x in data))
+
+    def __getstate__(self) -> dict:
+        """Pickle (``save_replay_buffer``) only the rows written so far while the buffer has not
+        wrapped: a checkpoint at 100k agent-steps of a 1M-step buffer then holds a tenth of it,
+        not 250 MB of zeros. The rows never written are zeros again when it is loaded."""
+        state = self.__dict__.copy()
+        if not self.full:
+            state |= {name: state[name][: self.pos] for name in _STORAGE} | {"_written_rows": self.pos}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        written = state.pop("_written_rows", None)  # absent: a whole buffer (full, or pickled before trimming)
+        if written is not None:
+            for name in _STORAGE:
+                rows = state[name]
+                whole = np.zeros((state["buffer_size"], *rows.shape[1:]), dtype=rows.dtype)
+                whole[:written] = rows
+                state[name] = whole
+        self.__dict__.update(state)
