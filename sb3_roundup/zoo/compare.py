@@ -9,8 +9,8 @@ A built-in controller (``scripted``, ``random``) has no training seeds: its row 
 the episodes, with a Wilson interval, and a dashed line in the success figure.
 
 Besides the final model's held-out success, each trained algorithm's row has its mean success
-over the training-time evaluations (the area under its Fig. 13 curve, divided by the budget's
-length): how early it learns, which the final score cannot show once every learner solves a preset.
+over the training-time evaluations (the area under its Fig. 13 curve over the steps the curve
+spans): how early it learns, which the final score cannot show once every learner solves a preset.
 """
 
 from __future__ import annotations
