@@ -16,7 +16,7 @@ from sb3_roundup import MADDPG
 from sb3_roundup.cli import main
 from sb3_roundup.zoo.hyperparams import build_experiment, parse_overrides
 from sb3_roundup.zoo.models import load_for_scenario
-from sb3_roundup.zoo.train import run_folder_for
+from sb3_roundup.zoo.train import SessionRecord, TrainArgs, run_folder_for
 from sb3_roundup.zoo.training_log import read_training_log
 
 #: A short, cheap run: 20-step episodes, 2 arenas, frequent checkpoints and evaluations, and a
@@ -127,6 +127,9 @@ def test_a_killed_run_resumes_in_place_without_a_seam(tmp_path):
     process.wait()
     killed_at = yaml.safe_load((folder / "checkpoints" / "latest.yml").read_text())["timesteps"]
     assert killed_at < 3600 and not (folder / "roundup-3v1.zip").exists()
+    sessions_file = folder / "roundup-3v1" / "sessions.yml"
+    (killed,) = yaml.safe_load(sessions_file.read_text())  # the killed session's time, to its last checkpoint
+    assert killed["steps_from"] == 0 and killed["steps_to"] == killed_at and killed["wall_seconds"] > 0
 
     done = subprocess.run(cli("train", "maddpg", "--resume", str(folder)), capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -139,6 +142,8 @@ def test_a_killed_run_resumes_in_place_without_a_seam(tmp_path):
         assert evaluations["successes"].shape == (len(steps), 4)
     assert (np.diff(steps) > 0).all() and steps[-1] == model.num_timesteps  # one curve, no repeated points
     assert (np.diff(steps)[:-1] >= 600).all() and (np.diff(steps)[:-1] < 650).all()  # evenly spaced across the kill
+    first, resumed = yaml.safe_load(sessions_file.read_text())
+    assert first == killed and (resumed["steps_from"], resumed["steps_to"]) == (killed_at, model.num_timesteps)
     latest = yaml.safe_load((folder / "checkpoints" / "latest.yml").read_text())
     assert latest["timesteps"] == model.num_timesteps
     buffers = list((folder / "checkpoints").glob("*replay_buffer*"))
@@ -306,3 +311,14 @@ def test_gcmsa_logs_its_cognition_metrics_and_plot_draws_them(tmp_path, capsys):
             ]
         )
     assert "logged no ['train/latent_spread']" in capsys.readouterr().err
+
+
+def test_a_session_record_drops_the_sessions_a_resume_from_an_earlier_checkpoint_undoes(tmp_path):
+    path = tmp_path / "sessions.yml"
+    path.write_text(yaml.safe_dump([{"steps_from": 0, "steps_to": 100}, {"steps_from": 100, "steps_to": 200}]))
+    record = SessionRecord(path, 100, TrainArgs("maddpg", "roundup-3v1"))  # resumed from the checkpoint at 100
+    record.write(150)
+    record.write(180)  # each checkpoint rewrites this session's entry
+    first, this = yaml.safe_load(path.read_text())
+    assert first == {"steps_from": 0, "steps_to": 100}
+    assert (this["steps_from"], this["steps_to"], this["torch_threads"]) == (100, 180, 1) and this["wall_seconds"] >= 0

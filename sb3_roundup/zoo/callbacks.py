@@ -5,6 +5,7 @@ Both count agent-steps (``model.num_timesteps``), as every step count of the pac
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -122,12 +123,20 @@ class ResumableCheckpoint(BaseCallback):
 
     Each file is written atomically and ``latest.yml`` last, so a run killed at any moment leaves a
     complete checkpoint that ``latest.yml`` names. Every model checkpoint is kept; only the newest
-    replay buffer is (they are large).
+    replay buffer is (they are large). ``on_save(steps)``, if given, runs after each checkpoint.
     """
 
-    def __init__(self, folder: Path, save_freq: int, save_replay_buffer: bool, verbose: int = 0) -> None:
+    def __init__(
+        self,
+        folder: Path,
+        save_freq: int,
+        save_replay_buffer: bool,
+        verbose: int = 0,
+        on_save: Callable[[int], None] | None = None,
+    ) -> None:
         super().__init__(verbose)
         self.folder, self.save_freq, self.save_replay_buffer = folder, save_freq, save_replay_buffer
+        self.on_save = on_save
         latest = read_latest(folder)
         self.last_save = latest["timesteps"] if latest else 0
 
@@ -153,6 +162,8 @@ class ResumableCheckpoint(BaseCallback):
             yaml.safe_dump(entry, file)
         if previous and previous.get("replay_buffer") and previous["replay_buffer"] != entry["replay_buffer"]:
             (self.folder / previous["replay_buffer"]).unlink(missing_ok=True)
+        if self.on_save is not None:
+            self.on_save(int(steps))
         if self.verbose:
             print(f"checkpoint at {steps:,} agent-steps in {self.folder}", flush=True)
         return entry

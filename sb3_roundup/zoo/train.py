@@ -210,20 +210,27 @@ def machine_description() -> str:
     return f"{model}, {os.cpu_count()} cores"
 
 
-def _record_session(path: Path, steps_from: int, steps_to: int, start: float, args: TrainArgs) -> None:
-    """Append one session's wall time and machine to ``sessions.yml`` (what a model card reports)."""
-    sessions = yaml.safe_load(path.read_text()) if path.exists() else []
-    sessions.append(
-        {
-            "steps_from": int(steps_from),
+class SessionRecord:
+    """This session's entry of ``sessions.yml`` (steps trained, wall time, machine: what a model card
+    reports), rewritten at every checkpoint and at the end, so that a run killed mid-session still
+    says how long it trained up to the checkpoint it resumes from. Sessions that began at or after
+    the step this one starts from were undone by resuming from an earlier checkpoint and are dropped."""
+
+    def __init__(self, path: Path, steps_from: int, args: TrainArgs) -> None:
+        sessions = yaml.safe_load(path.read_text()) if path.exists() else []
+        self.earlier = [entry for entry in sessions if entry["steps_from"] < steps_from]
+        self.path, self.steps_from, self.args, self.start = path, int(steps_from), args, time.perf_counter()
+
+    def write(self, steps_to: int) -> None:
+        entry = {
+            "steps_from": self.steps_from,
             "steps_to": int(steps_to),
-            "wall_seconds": round(time.perf_counter() - start, 1),
+            "wall_seconds": round(time.perf_counter() - self.start, 1),
             "machine": machine_description(),
-            "torch_threads": args.torch_threads,
-            "device": args.device,
+            "torch_threads": self.args.torch_threads,
+            "device": self.args.device,
         }
-    )
-    _write_yaml(path, sessions)
+        _write_yaml(self.path, [*self.earlier, entry])
 
 
 def _learn(
@@ -242,8 +249,11 @@ def _learn(
     if resumed_at is not None:
         evaluation.evaluations.truncate(resumed_at)
         evaluation.last_eval = evaluation.evaluations.rows[-1][0] if evaluation.evaluations.rows else 0
-    checkpoint = ResumableCheckpoint(folder / "checkpoints", args.save_freq, args.save_replay_buffer, verbose=args.verbose)
-    start, steps_from = time.perf_counter(), model.num_timesteps
+    start = time.perf_counter()
+    record = SessionRecord(folder / args.env / "sessions.yml", model.num_timesteps, args)
+    checkpoint = ResumableCheckpoint(
+        folder / "checkpoints", args.save_freq, args.save_replay_buffer, verbose=args.verbose, on_save=record.write
+    )
     try:
         if remaining > 0:
             model.learn(
@@ -257,10 +267,8 @@ def _learn(
         print(f"\ninterrupted at {model.num_timesteps:,} agent-steps: saving the model and a checkpoint", flush=True)
         save_model(model, folder / f"{args.env}.zip")
         checkpoint.save()
-        _record_session(folder / args.env / "sessions.yml", steps_from, model.num_timesteps, start, args)
         return
     checkpoint.save()
-    _record_session(folder / args.env / "sessions.yml", steps_from, model.num_timesteps, start, args)
     if not evaluation.evaluations.rows or evaluation.evaluations.rows[-1][0] < model.num_timesteps:
         evaluation.evaluate()  # the final model always has an evaluation
     save_model(model, folder / f"{args.env}.zip")
