@@ -1,0 +1,2 @@
+success_rate: 0.96
+timesteps: 400008
