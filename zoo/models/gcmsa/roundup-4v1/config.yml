@@ -19,7 +19,7 @@ args:
   algo: gcmsa
   env: roundup-4v1
   n_timesteps: 1600000
-  seed: 0
+  seed: 1
   log_folder: results
   hyperparams: {}
   env_kwargs: {}

@@ -1,0 +1,35 @@
+hyperparams:
+  policy: MlpPolicy
+  n_envs: 8
+  learning_rate: 0.001955
+  learning_starts: 5000
+  batch_size: 512
+  gamma: 0.98
+  tau: 0.01
+  policy_kwargs: dict(net_arch=[192, 192])
+  n_timesteps: 1600000.0
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.187
+args:
+  algo: maddpg
+  env: roundup-4v1
+  n_timesteps: 1600000
+  seed: 2
+  log_folder: results
+  hyperparams: {}
+  env_kwargs: {}
+  hyperparams_folder: null
+  eval_freq: 160000
+  eval_episodes: 50
+  n_eval_envs: 50
+  save_freq: 100000
+  save_replay_buffer: true
+  trained_agent: null
+  tensorboard_log: null
+  progress: false
+  device: cpu
+  torch_threads: 1
+  verbose: 1
+  uuid: false
