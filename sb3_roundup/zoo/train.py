@@ -249,7 +249,6 @@ def _learn(
     if resumed_at is not None:
         evaluation.evaluations.truncate(resumed_at)
         evaluation.last_eval = evaluation.evaluations.rows[-1][0] if evaluation.evaluations.rows else 0
-    start = time.perf_counter()
     record = SessionRecord(folder / args.env / "sessions.yml", model.num_timesteps, args)
     checkpoint = ResumableCheckpoint(
         folder / "checkpoints", args.save_freq, args.save_replay_buffer, verbose=args.verbose, on_save=record.write
@@ -272,4 +271,5 @@ def _learn(
     if not evaluation.evaluations.rows or evaluation.evaluations.rows[-1][0] < model.num_timesteps:
         evaluation.evaluate()  # the final model always has an evaluation
     save_model(model, folder / f"{args.env}.zip")
-    print(f"done: {model.num_timesteps:,} agent-steps in {time.perf_counter() - start:.0f} s; saved {folder / args.env}.zip")
+    seconds = time.perf_counter() - record.start
+    print(f"done: {model.num_timesteps:,} agent-steps in {seconds:.0f} s; saved {folder / args.env}.zip")
