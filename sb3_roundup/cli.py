@@ -182,6 +182,7 @@ def cmd_train(args: argparse.Namespace) -> None:
             save_freq=args.save_freq,
             save_replay_buffer=args.save_replay_buffer,
             trained_agent=args.trained_agent,
+            init_actor=args.init_actor,
             tensorboard_log=args.tensorboard_log,
             progress=args.progress,
             device=args.device,
@@ -264,6 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands["list"] = cmd_list
 
     from sb3_roundup.zoo.algos import ALGOS, VARIANTS
+    from sb3_roundup.zoo.curriculum import CURRICULA
 
     def add_model_choice(p: argparse.ArgumentParser) -> None:
         p.add_argument("algo", choices=[*BUILTIN_CONTROLLERS, *sorted(ALGOS)], help="controller or trained algorithm")
@@ -329,6 +331,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("-i", "--trained-agent", help="continue training this saved model (.zip) in a new run folder")
     p.add_argument(
+        "--init-actor",
+        metavar="MODEL",
+        help="start the actor from this saved model's actor, e.g. one trained on an easier preset (a curriculum: "
+        "GCMSA's actor fits every preset); the critic starts fresh (see the critic_warmup hyperparameter)",
+    )
+    p.add_argument(
         "--resume", metavar="RUN_FOLDER", help="continue the run in RUN_FOLDER in place, from its newest checkpoint"
     )
     p.add_argument("-tb", "--tensorboard-log", help="tensorboard log folder")
@@ -365,7 +373,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "algos",
         nargs="+",
-        help=f"algorithms {sorted(ALGOS)}, variants {sorted(VARIANTS)} (docs/results.md) and controllers scripted, random",
+        help=f"algorithms {sorted(ALGOS)}, variants {sorted(VARIANTS)}, curricula {sorted(CURRICULA)} "
+        "(docs/results.md) and controllers scripted, random",
     )
     p.add_argument("--env", default="roundup-3v1", choices=sorted(SCENARIOS), help="scenario")
     p.add_argument("--seeds", type=int, default=5, help="training seeds 0..SEEDS-1 per algorithm (default 5)")

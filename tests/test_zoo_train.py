@@ -55,6 +55,7 @@ def test_every_shipped_hyperparameter_block_builds():
     [
         ({"not_a_param": 1}, r"unknown hyperparameter\(s\) \['not_a_param'\] for maddpg; allowed: \[.*'tau'"),
         ({"learning_rate": "lin_x"}, "learning_rate='lin_x'.*lin_<number>"),
+        ({"learning_rate": "abc"}, "learning_rate='abc' is invalid: must be a number or a schedule lin_<number>"),
         ({"policy_kwargs": "dict(net_arch=[64"}, "policy_kwargs=.*cannot be evaluated"),
         ({"noise_type": "pink"}, r"noise_type='pink' is unknown; allowed: \['normal', 'ornstein-uhlenbeck'\]"),
         ({"n_envs": 0}, "n_envs=0 is invalid"),
@@ -72,6 +73,7 @@ def test_params_overrides_and_files(tmp_path):
         "policy_kwargs": "dict(net_arch=[8])",
         "train_freq": [1, "step"],
     }
+    assert parse_overrides(["learning_rate:5e-4", "noise_type:normal"]) == {"learning_rate": 5e-4, "noise_type": "normal"}
     with pytest.raises(ValueError, match="-params 'learning_rate' is malformed"):
         parse_overrides(["learning_rate"])
     (tmp_path / "maddpg.yml").write_text("roundup-3v1: {tau: [")

@@ -119,6 +119,7 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         target_policy_noise: float = 0.2,
         target_noise_clip: float = 0.5,
         max_grad_norm: float | None = 10.0,
+        critic_warmup: int = 0,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -131,6 +132,8 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             env = VecMonitor(env)  # otherwise rollout/ep_rew_mean and success_rate never appear
         if policy_delay < 1:
             raise ValueError(f"policy_delay={policy_delay} is invalid: must be >= 1")
+        if not isinstance(critic_warmup, int) or critic_warmup < 0:
+            raise ValueError(f"critic_warmup={critic_warmup!r} is invalid: must be an integer >= 0")
         if target_policy_noise < 0 or target_noise_clip < 0:
             raise ValueError(f"target_policy_noise={target_policy_noise}, target_noise_clip={target_noise_clip}: must be >= 0")
         self._env_structure = arena_structure(env) if isinstance(env, VecEnv) else None
@@ -165,6 +168,7 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         self.target_policy_noise = target_policy_noise
         self.target_noise_clip = target_noise_clip
         self.max_grad_norm = max_grad_norm
+        self.critic_warmup = critic_warmup
         if self._env_structure is not None:
             self.n_agents, self.obs_layout = self._env_structure
         if _init_setup_model:
@@ -290,7 +294,9 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             self._optimise(self.critic, critic_loss)
             logs["critic_loss"].append(critic_loss.item())
 
-            if self._n_updates % self.policy_delay == 0:
+            if self._n_updates <= self.critic_warmup:  # only the critic learns, under a transferred actor
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+            elif self._n_updates % self.policy_delay == 0:
                 with frozen(self.critic):
                     actor_loss = self._actor_loss(data, critic_output, logs)
                     self._optimise(self.actor, actor_loss)

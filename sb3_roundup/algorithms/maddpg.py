@@ -41,6 +41,9 @@ class MADDPG(CentralisedOffPolicyAlgorithm):
     :param target_policy_noise: std of the noise on target actions (target policy smoothing; 0 turns it off).
     :param target_noise_clip: clip of that noise.
     :param max_grad_norm: gradient norm clip for actor and critic (``None``: no clipping).
+    :param critic_warmup: the first ``critic_warmup`` gradient steps train only the critic (and its
+        target), so that an actor started from another model (``sb3-roundup train --init-actor``) is
+        not steered by a critic that has not learned yet. 0 (the default) trains both from the start.
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: tensorboard log folder.
     :param policy_kwargs: extra policy arguments (``net_arch``, ``n_critics``, ...).

@@ -28,6 +28,7 @@ from sb3_roundup.atomic import atomic_file, atomic_path
 from sb3_roundup.env.config import make_config
 from sb3_roundup.evaluation import HELDOUT_SEED, model_policy, random_policy, run_episodes
 from sb3_roundup.zoo.algos import ALGOS, VARIANTS
+from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum, stage_budgets
 from sb3_roundup.zoo.models import load_for_scenario, run_folders
 from sb3_roundup.zoo.train import TrainArgs, run_folder_for, train
 
@@ -61,10 +62,16 @@ def mean_interval(values: list[float] | np.ndarray, seed: int = 0) -> tuple[floa
 
 
 def finished_run(
-    log_folder: Path, algo: str, env_id: str, seed: int, n_timesteps: int | None, hyperparams: dict[str, Any] | None = None
+    log_folder: Path,
+    algo: str,
+    env_id: str,
+    seed: int,
+    n_timesteps: int | None,
+    hyperparams: dict[str, Any] | None = None,
+    init_actor: Path | None = None,
 ) -> Path | None:
     """A finished run of the same configuration (algo, env, seed, budget, the same ``-params``
-    overrides, by default none), to reuse."""
+    overrides, by default none, and the same ``--init-actor``, by default none), to reuse."""
     for run in sorted(run_folders(log_folder, algo, env_id).values()):
         args_file = run / env_id / "args.yml"
         if not ((run / f"{env_id}.zip").exists() or (run / HELDOUT_RECORD).exists()) or not args_file.exists():
@@ -75,10 +82,17 @@ def finished_run(
             and (args["hyperparams"] or {}) == (hyperparams or {})
             and not args["env_kwargs"]
             and not args["trained_agent"]
+            and _same_file(args.get("init_actor"), init_actor)
         )
         if same and (n_timesteps is None or args["n_timesteps"] == n_timesteps):
             return run
     return None
+
+
+def _same_file(given: str | None, wanted: Path | None) -> bool:
+    if given is None or wanted is None:
+        return given is None and wanted is None
+    return Path(given).resolve() == wanted.resolve()
 
 
 def heldout_score(run: Path, algo: str, env_id: str, n_episodes: int) -> tuple[float, float]:
@@ -136,11 +150,11 @@ def compare(
         (default: a tenth of the budget).
     :return: the output folder ``<log_folder>/compare/<env>_<N>`` and the results.
     """
-    unknown = sorted(set(algos) - set(ALGOS) - set(VARIANTS) - set(CONTROLLERS))
+    unknown = sorted(set(algos) - set(ALGOS) - set(VARIANTS) - set(CURRICULA) - set(CONTROLLERS))
     if unknown:
         raise ValueError(
-            f"unknown algorithm(s) {unknown}; allowed: {sorted(ALGOS)}, the variants {sorted(VARIANTS)} "
-            f"and the controllers {list(CONTROLLERS)}"
+            f"unknown algorithm(s) {unknown}; allowed: {sorted(ALGOS)}, the variants {sorted(VARIANTS)}, "
+            f"the curricula {sorted(CURRICULA)} and the controllers {list(CONTROLLERS)}"
         )
     if seeds < 1 or n_episodes < 1:
         raise ValueError(f"--seeds={seeds} and -n-episodes={n_episodes} must be >= 1")
@@ -149,7 +163,7 @@ def compare(
     results = []
     for name in algos:
         result = AlgoResult(name)
-        algo, overrides = VARIANTS.get(name, (name, {}))
+        algo, overrides = VARIANTS.get(name, (CURRICULA[name].algo if name in CURRICULA else name, {}))
         if name in CONTROLLERS:
             from sb3_roundup.env.scripted import ScriptedController
 
@@ -160,23 +174,10 @@ def compare(
             results.append(result)
             continue
         for seed in range(seeds):
-            run = finished_run(log_folder, algo, env_id, seed, n_timesteps, overrides)
-            if run is None:
-                budget = n_timesteps
-                frequency = eval_freq if eval_freq is not None else max(1, (budget or 1_000_000) // 10)
-                args = TrainArgs(
-                    algo,
-                    env_id,
-                    n_timesteps=budget,
-                    seed=seed,
-                    hyperparams=dict(overrides),
-                    log_folder=str(log_folder),
-                    eval_freq=frequency,
-                    verbose=verbose,
-                )
-                run = train(args)
-            elif verbose:
-                print(f"reusing {run}")
+            if name in CURRICULA:
+                run = _curriculum_run(CURRICULA[name], log_folder, env_id, seed, n_timesteps, eval_freq, verbose)
+            else:
+                run = _plain_run(log_folder, algo, env_id, seed, n_timesteps, overrides, eval_freq, verbose)
             success, team_reward = heldout_score(run, algo, env_id, n_episodes)
             result.success.append(success)
             result.team_reward.append(team_reward)
@@ -189,6 +190,75 @@ def compare(
     _write_table(out, env_id, results, n_episodes)
     _write_figures(out, env_id, results)
     return out, results
+
+
+def _plain_run(
+    log_folder: Path,
+    algo: str,
+    env_id: str,
+    seed: int,
+    n_timesteps: int | None,
+    overrides: dict[str, Any],
+    eval_freq: int | None,
+    verbose: int,
+) -> Path:
+    """The run folder of ``algo`` (with ``overrides``) for ``seed``, trained if there is none yet."""
+    run = finished_run(log_folder, algo, env_id, seed, n_timesteps, overrides)
+    if run is not None:
+        if verbose:
+            print(f"reusing {run}")
+        return run
+    frequency = eval_freq if eval_freq is not None else max(1, (n_timesteps or 1_000_000) // 10)
+    args = TrainArgs(
+        algo,
+        env_id,
+        n_timesteps=n_timesteps,
+        seed=seed,
+        hyperparams=dict(overrides),
+        log_folder=str(log_folder),
+        eval_freq=frequency,
+        verbose=verbose,
+    )
+    return train(args)
+
+
+def _curriculum_run(
+    curriculum: Curriculum,
+    log_folder: Path,
+    env_id: str,
+    seed: int,
+    n_timesteps: int | None,
+    eval_freq: int | None,
+    verbose: int,
+) -> Path:
+    """Stage 2's run folder of ``curriculum`` for ``seed``, training whichever stage is missing."""
+    first_steps, second_steps = stage_budgets(curriculum, env_id, n_timesteps)
+    algo, stages = curriculum.algo, ((curriculum.first_env, first_steps), (env_id, second_steps))
+    warmup = {"critic_warmup": curriculum.critic_warmup}
+    first = finished_run(log_folder, algo, curriculum.first_env, seed, first_steps)
+    if first is None:
+        first_args = TrainArgs(
+            algo, curriculum.first_env, first_steps, seed, str(log_folder), eval_freq=max(1, first_steps // 4), verbose=verbose
+        )
+        first = train(first_args)
+    init_actor = first / f"{curriculum.first_env}.zip"
+    second = finished_run(log_folder, algo, env_id, seed, second_steps, warmup, init_actor)
+    if second is None:
+        second_args = TrainArgs(
+            algo,
+            env_id,
+            second_steps,
+            seed,
+            str(log_folder),
+            hyperparams=warmup,
+            eval_freq=eval_freq or max(1, second_steps // 10),
+            init_actor=str(init_actor),
+            verbose=verbose,
+        )
+        second = train(second_args)
+    elif verbose:
+        print(f"reusing {first} then {second} ({' then '.join(f'{steps:,} on {env}' for env, steps in stages)})")
+    return second
 
 
 def success_over_training(curve: dict[str, np.ndarray]) -> float:

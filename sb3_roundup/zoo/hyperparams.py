@@ -99,10 +99,20 @@ def parse_overrides(pairs: list[str] | None) -> dict[str, Any]:
         if not sep or not key:
             raise ValueError(f"-params {pair!r} is malformed: write key:value, e.g. learning_rate:0.001")
         try:
-            overrides[key] = yaml.safe_load(value)
+            overrides[key] = _number_or_itself(yaml.safe_load(value))
         except yaml.YAMLError:
             raise ValueError(f"-params {key}: cannot read the value {value!r}") from None
     return overrides
+
+
+def _number_or_itself(value: Any) -> Any:
+    """``5e-4`` as 0.0005: YAML 1.1, which PyYAML reads, takes a float without a dot for a string."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value
 
 
 def linear_schedule(start: float) -> Callable[[float], float]:
@@ -120,6 +130,8 @@ def _schedule(key: str, value: Any) -> Any:
             return linear_schedule(float(value[4:]))
         except ValueError:
             raise ValueError(f"hyperparameter {key}={value!r}: a schedule is written lin_<number>, e.g. lin_1e-3") from None
+    if isinstance(value, str):
+        raise ValueError(f"hyperparameter {key}={value!r} is invalid: must be a number or a schedule lin_<number>")
     return value
 
 

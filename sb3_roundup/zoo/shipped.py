@@ -106,6 +106,8 @@ def ship(
     summary["wall_seconds"] = round(sum(s["wall_seconds"] for s in sessions), 1)
     summary["machine"] = sessions[-1]["machine"] if sessions else "unknown"
     summary["source"] = f"{run.name}/{source.name}"
+    if args.get("init_actor"):
+        summary["init_actor"] = _first_stage(Path(args["init_actor"]))
     if comparison is not None:
         summary["seeds"], summary["why"] = _comparison_seeds(Path(comparison), algo, run), why
         if not why:
@@ -132,6 +134,22 @@ def ship(
             model_card(summary, args, (run / "command.txt").read_text().strip(), (run / env_id / "config.yml").read_text())
         )
     return target
+
+
+def _first_stage(init_actor: Path) -> dict[str, Any]:
+    """What the card says of the run whose actor a curriculum's stage 2 started from (``--init-actor``)."""
+    import yaml
+
+    run = init_actor.parent
+    args_files = list(run.glob("*/args.yml"))
+    stage: dict[str, Any] = {"model": str(init_actor)}
+    if len(args_files) == 1:  # a model from a run folder (not, say, a shipped model.zip)
+        args = yaml.safe_load(args_files[0].read_text())
+        sessions_file = args_files[0].parent / "sessions.yml"
+        sessions = yaml.safe_load(sessions_file.read_text()) if sessions_file.exists() else []
+        stage |= {"env": args["env"], "n_timesteps": args["n_timesteps"], "seed": args["seed"]}
+        stage["wall_seconds"] = round(sum(s["wall_seconds"] for s in sessions), 1)
+    return stage
 
 
 def _comparison_seeds(results_file: Path, algo: str, run: Path) -> dict[str, Any]:
@@ -187,6 +205,13 @@ def model_card(summary: dict[str, Any], args: dict[str, Any], commands: str, con
         "wall time": f"{summary['wall_seconds'] / 60:.1f} min on {summary['machine']}, torch threads {args['torch_threads']}",
         "model": f"`{summary['source']}` of the run",
     }
+    stage = summary.get("init_actor")
+    if stage:
+        trained = ""
+        if "env" in stage:
+            minutes = stage["wall_seconds"] / 60
+            trained = f" ({stage['n_timesteps']:,} agent-steps on {stage['env']}, seed {stage['seed']}, {minutes:.1f} min)"
+        rows["actor started from"] = f"`{stage['model']}`{trained}; the critic started fresh (`--init-actor`)"
     table = "\n".join(f"| {key} | {value} |" for key, value in rows.items())
     rerun = f"sb3-roundup evaluate {summary['algo']} --env {summary['env']} -n {summary['episodes']} --seed {summary['seed']}"
     return f"""# {summary["algo"]} on {summary["env"]}

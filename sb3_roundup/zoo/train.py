@@ -25,6 +25,7 @@ import dataclasses
 import os
 import platform
 import shlex
+import shutil
 import sys
 import time
 from dataclasses import dataclass, field
@@ -44,6 +45,7 @@ from sb3_roundup.zoo.callbacks import ResumableCheckpoint, RoundupEvalCallback, 
 from sb3_roundup.zoo.hyperparams import Experiment, build_experiment
 from sb3_roundup.zoo.models import run_folders
 from sb3_roundup.zoo.training_log import TrainingLogCallback
+from sb3_roundup.zoo.transfer import transfer_actor
 
 
 @dataclass
@@ -64,6 +66,7 @@ class TrainArgs:
     save_freq: int = 50_000
     save_replay_buffer: bool = True
     trained_agent: str | None = None
+    init_actor: str | None = None
     tensorboard_log: str | None = None
     progress: bool = False
     device: str = "cpu"
@@ -79,6 +82,8 @@ class TrainArgs:
                 raise ValueError(f"--{name.replace('_', '-')}={value!r} is invalid: must be an integer >= {low}")
         if self.n_timesteps is not None and self.n_timesteps < 1:
             raise ValueError(f"--n-timesteps={self.n_timesteps} is invalid: must be >= 1")
+        if self.init_actor and self.trained_agent:
+            raise ValueError("--init-actor and --trained-agent exclude each other: the trained agent brings its own actor")
 
 
 def run_folder_for(log_folder: str | Path, algo: str, env_id: str, uuid: bool = False) -> Path:
@@ -136,23 +141,38 @@ def train(args: TrainArgs) -> Path:
     th.set_num_threads(args.torch_threads)
     session = _next_session(folder)
     env = make_training_env(experiment, args.seed, folder / str(session))
+    try:
+        model = _new_model(args, experiment, env)
+    except Exception:
+        env.close()
+        shutil.rmtree(folder)  # nothing was trained: leave no empty run folder behind
+        raise
+    print(f"training {args.algo} on {args.env} for {experiment.n_timesteps:,} agent-steps; run folder {folder}")
+    _learn(model, experiment, args, folder, session, remaining=experiment.n_timesteps, reset=not args.trained_agent)
+    return folder
+
+
+def _new_model(args: TrainArgs, experiment: Experiment, env: VecEnv) -> BaseAlgorithm:
+    """The model a new run starts from: fresh, a saved one (``--trained-agent``), or fresh with a
+    saved actor (``--init-actor``)."""
     cls = algo_class(args.algo)
     if args.trained_agent:
         model = load_model(cls, args.trained_agent, env, args.device)
         print(f"continuing from {args.trained_agent} ({model.num_timesteps:,} agent-steps)")
-    else:
-        model = cls(
-            experiment.policy,
-            env,
-            seed=args.seed,
-            device=args.device,
-            verbose=args.verbose,
-            tensorboard_log=args.tensorboard_log,
-            **experiment.algo_kwargs,
-        )
-    print(f"training {args.algo} on {args.env} for {experiment.n_timesteps:,} agent-steps; run folder {folder}")
-    _learn(model, experiment, args, folder, session, remaining=experiment.n_timesteps, reset=not args.trained_agent)
-    return folder
+        return model
+    model = cls(
+        experiment.policy,
+        env,
+        seed=args.seed,
+        device=args.device,
+        verbose=args.verbose,
+        tensorboard_log=args.tensorboard_log,
+        **experiment.algo_kwargs,
+    )
+    if args.init_actor:
+        steps = transfer_actor(model, args.init_actor)
+        print(f"actor from {args.init_actor} ({steps:,} agent-steps); the critic starts fresh")
+    return model
 
 
 def resume(run_folder: str | Path, algo: str | None = None, env_id: str | None = None) -> Path:

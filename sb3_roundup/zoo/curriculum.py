@@ -1,0 +1,46 @@
+"""Curricula across presets, as ``compare`` trains them: stage 1 on an easier preset, stage 2 on the
+preset itself with its actor started from stage 1's (``sb3-roundup train --init-actor``) and its
+critic fresh (``critic_warmup``). The two stages together keep the preset's budget in episodes
+(the paper's 2000 episodes of 200 steps), so that a curriculum run is compared with a plain one
+on the same number of episodes; the evaluation is always on the preset itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sb3_roundup.env.config import make_config
+from sb3_roundup.zoo.hyperparams import build_experiment
+
+
+@dataclass(frozen=True)
+class Curriculum:
+    """:param algo: the algorithm of both stages.
+    :param first_env: stage 1's preset.
+    :param first_share: the share of the preset's episodes that stage 1 plays.
+    :param critic_warmup: stage 2's gradient steps that train only the fresh critic under the
+        transferred actor."""
+
+    algo: str
+    first_env: str
+    first_share: float
+    critic_warmup: int
+
+
+CURRICULA: dict[str, Curriculum] = {
+    # A quarter of the episodes on roundup-4v1 (500 of 2000: 400,000 agent-steps, where GCMSA's
+    # recipe solves 4v1), then the rest on the preset, where GCMSA from scratch learns nothing on
+    # roundup-6v2. Not a working recipe yet: on roundup-6v2 the fine-tuned actor collapses once it
+    # trains (docs/results.md, "roundup-6v2").
+    "gcmsa-curriculum": Curriculum("gcmsa", "roundup-4v1", 0.25, 6000),
+}
+
+
+def stage_budgets(curriculum: Curriculum, env_id: str, n_timesteps: int | None = None) -> tuple[int, int]:
+    """Agent-steps of stage 1 (on ``first_env``) and stage 2 (on ``env_id``) for a budget of
+    ``n_timesteps`` agent-steps on ``env_id`` (default: its hyperparameter file's), split by episodes."""
+    budget = n_timesteps or build_experiment(curriculum.algo, env_id).n_timesteps
+    config, first = make_config(env_id), make_config(curriculum.first_env)
+    episodes = budget / (config.max_steps * config.n_uavs)
+    first_steps = round(curriculum.first_share * episodes) * first.max_steps * first.n_uavs
+    return int(first_steps), int(budget - round(curriculum.first_share * episodes) * config.max_steps * config.n_uavs)

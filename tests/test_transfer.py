@@ -1,0 +1,140 @@
+"""The curriculum across presets: an actor carried over from another preset (``--init-actor``), a
+critic that learns alone for a while under it (``critic_warmup``), and how ``compare`` budgets
+and finds the two stages."""
+
+import numpy as np
+import pytest
+import torch as th
+import yaml
+
+from sb3_roundup import GCMSA, MADDPG, make_vec_env
+from sb3_roundup.policies.gcmsa import GCMSAActor
+from sb3_roundup.zoo.compare import finished_run
+from sb3_roundup.zoo.curriculum import CURRICULA, stage_budgets
+from sb3_roundup.zoo.shipped import _first_stage, model_card
+from sb3_roundup.zoo.train import TrainArgs
+from sb3_roundup.zoo.transfer import transfer_actor
+
+SHORT = dict(learning_starts=60, batch_size=16, buffer_size=5000)
+
+
+def saved(algo, scenario, tmp_path, **kwargs):
+    model = algo("MlpPolicy", make_vec_env(scenario, n_envs=2, seed=0, max_steps=20), seed=0, **SHORT, **kwargs)
+    model.learn(100)
+    path = tmp_path / f"{algo.__name__}-{scenario}.zip"
+    model.save(path)
+    return model, path
+
+
+def test_a_gcmsa_actor_from_roundup_4v1_acts_the_same_on_roundup_6v2(tmp_path):
+    source, path = saved(GCMSA, "roundup-4v1", tmp_path)
+    env = make_vec_env("roundup-6v2", n_envs=2, seed=0, max_steps=20)
+    model = GCMSA("MlpPolicy", env, seed=1, **SHORT)
+    assert transfer_actor(model, path) == source.num_timesteps
+    for key, value in source.actor.state_dict().items():
+        assert th.equal(model.actor.state_dict()[key], value), key
+        assert th.equal(model.actor_target.state_dict()[key], value), key
+    # The 6v2 model's actions are what the 4v1 weights compute on 6v2 observations.
+    p = source.policy
+    reference = GCMSAActor(model.obs_layout, 1, p.embed_dim, p.n_heads, p.net_arch, p.latent_dim)
+    reference.load_state_dict(source.actor.state_dict())
+    obs = env.reset()
+    with th.no_grad():
+        expected = reference(th.as_tensor(obs).reshape(2, 6, -1), extras=False).actions.reshape(-1, 1).numpy()
+    np.testing.assert_allclose(model.predict(obs, deterministic=True)[0], expected, rtol=1e-6, atol=1e-6)
+    model.learn(200)  # and it trains on from there
+
+
+def test_an_actor_that_does_not_fit_is_refused_with_the_reason(tmp_path):
+    _, path = saved(MADDPG, "roundup-4v1", tmp_path)
+    other_layout = MADDPG("MlpPolicy", make_vec_env("roundup-6v2", n_envs=2, seed=0), **SHORT)
+    with pytest.raises(ValueError, match=r"do not fit this run's actor \(net\.0\.0\.weight"):
+        transfer_actor(other_layout, path)
+    _, gcmsa_path = saved(GCMSA, "roundup-4v1", tmp_path)
+    other_heads = GCMSA("MlpPolicy", make_vec_env("roundup-6v2", n_envs=2, seed=0), policy_kwargs=dict(n_heads=2), **SHORT)
+    with pytest.raises(ValueError, match=r"n_heads=4 \(this run: 2\)"):
+        transfer_actor(other_heads, gcmsa_path)
+    with pytest.raises(ValueError, match="cannot be loaded as GCMSA"):
+        transfer_actor(other_heads, path)  # a MADDPG zip
+    with pytest.raises(ValueError, match="no such file"):
+        transfer_actor(other_heads, tmp_path / "missing.zip")
+
+
+def test_critic_warmup_trains_the_critic_and_its_target_alone_then_both():
+    model = GCMSA("MlpPolicy", make_vec_env("roundup-3v1", n_envs=2, seed=0, max_steps=20), seed=0, critic_warmup=6, **SHORT)
+    model.learn(SHORT["learning_starts"])  # fills the buffer, no update yet
+
+    def snapshot():
+        return [
+            [p.detach().clone() for p in net.parameters()]
+            for net in (model.actor, model.actor_target, model.critic, model.critic_target)
+        ]
+
+    def moved(before, after):
+        return [any(not th.equal(a, b) for a, b in zip(old, new, strict=True)) for old, new in zip(before, after, strict=True)]
+
+    start = snapshot()
+    model.train(gradient_steps=6, batch_size=16)
+    assert moved(start, warm := snapshot()) == [False, False, True, True]  # actor, actor target, critic, critic target
+    model.train(gradient_steps=2, batch_size=16)
+    assert moved(warm, snapshot()) == [True, True, True, True]
+    with pytest.raises(ValueError, match="critic_warmup=-1 is invalid"):
+        GCMSA("MlpPolicy", make_vec_env("roundup-3v1", n_envs=2, seed=0), critic_warmup=-1)
+
+
+def test_init_actor_and_trained_agent_exclude_each_other():
+    with pytest.raises(ValueError, match="--init-actor and --trained-agent exclude each other"):
+        TrainArgs(algo="gcmsa", env="roundup-6v2", init_actor="a.zip", trained_agent="b.zip")
+
+
+def test_a_curriculum_keeps_the_presets_budget_in_episodes():
+    curriculum = CURRICULA["gcmsa-curriculum"]
+    # 2000 episodes: 500 of 200 steps x 4 UAVs on roundup-4v1, then 1500 of 200 x 6 (or x 8).
+    assert stage_budgets(curriculum, "roundup-6v2") == (400_000, 1_800_000)
+    assert stage_budgets(curriculum, "roundup-8v2") == (400_000, 2_400_000)
+
+
+def test_compare_reuses_a_stage_2_run_only_with_the_same_stage_1_actor(tmp_path):
+    def run(name, env_id, n_timesteps, **args):
+        folder = tmp_path / "gcmsa" / name
+        (folder / env_id).mkdir(parents=True)
+        (folder / f"{env_id}.zip").write_bytes(b"")
+        stored = {"seed": 0, "n_timesteps": n_timesteps, "hyperparams": {}, "env_kwargs": {}, "trained_agent": None}
+        (folder / env_id / "args.yml").write_text(yaml.safe_dump(stored | args))
+        return folder
+
+    first = run("roundup-4v1_1", "roundup-4v1", 400_000)
+    warmup = {"critic_warmup": 6000}
+    plain = run("roundup-6v2_1", "roundup-6v2", 1_800_000, hyperparams=warmup)
+    staged = run("roundup-6v2_2", "roundup-6v2", 1_800_000, hyperparams=warmup, init_actor=str(first / "roundup-4v1.zip"))
+    assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_800_000, warmup) == plain
+    assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_800_000, warmup, first / "roundup-4v1.zip") == staged
+    assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_800_000, warmup, tmp_path / "other.zip") is None
+
+
+def test_the_card_of_a_stage_2_model_names_its_first_stage(tmp_path):
+    first = tmp_path / "gcmsa" / "roundup-4v1_1"
+    (first / "roundup-4v1").mkdir(parents=True)
+    (first / "roundup-4v1" / "args.yml").write_text(yaml.safe_dump({"env": "roundup-4v1", "n_timesteps": 400_000, "seed": 2}))
+    (first / "roundup-4v1" / "sessions.yml").write_text(yaml.safe_dump([{"wall_seconds": 600.0}, {"wall_seconds": 300.0}]))
+    summary = {
+        "algo": "gcmsa",
+        "env": "roundup-6v2",
+        "seed": 3_000_000,
+        "episodes": 100,
+        "success_rate": 0.9,
+        "success_ci95": (0.8, 0.95),
+        "mean_team_reward": -100.0,
+        "std_team_reward": 50.0,
+        "mean_length": 150,
+        "n_timesteps": 1_800_000,
+        "wall_seconds": 5400.0,
+        "machine": "a machine",
+        "source": "roundup-6v2_1/roundup-6v2.zip",
+        "init_actor": _first_stage(first / "roundup-4v1.zip"),
+    }
+    card = model_card(summary, {"seed": 2, "torch_threads": 1}, "sb3-roundup train ...", "policy: MlpPolicy")
+    assert (
+        f"| actor started from | `{first / 'roundup-4v1.zip'}` (400,000 agent-steps on roundup-4v1, seed 2, 15.0 min); "
+        "the critic started fresh (`--init-actor`) |" in card
+    )
