@@ -99,6 +99,7 @@ def test_bad_cli_input_is_one_line_and_a_nonzero_exit(tmp_path, capsys):
         (["train", "maddpg", "-f", str(tmp_path), "-params", "bogus:1"], "unknown hyperparameter(s) ['bogus']"),
         (["train", "maddpg", "--resume", str(tmp_path)], "not a run folder"),
         (["train", "maddpg", "-i", str(tmp_path / "missing.zip"), "-f", str(tmp_path)], "missing.zip does not exist"),
+        (["train", "gcmsa", "--init-actor", str(tmp_path / "missing.zip"), "-f", str(tmp_path)], "missing.zip: no such file"),
         (["train", "bogus"], "invalid choice: 'bogus' (choose from 'ddpg', 'gcmsa'"),
         (["evaluate", "gcmsa", "--env", "roundup-9v9"], "invalid choice: 'roundup-9v9' (choose from 'roundup-3v1'"),
     ]:
@@ -107,6 +108,7 @@ def test_bad_cli_input_is_one_line_and_a_nonzero_exit(tmp_path, capsys):
         assert exit_info.value.code == 2
         err = capsys.readouterr().err
         assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not list(tmp_path.glob("*/roundup-3v1_*")), "a start that failed left a run folder"
 
 
 def wait_for_checkpoint(folder, at_least, process, timeout=120):
