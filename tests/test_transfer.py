@@ -56,7 +56,7 @@ def test_an_actor_that_does_not_fit_is_refused_with_the_reason(tmp_path):
         transfer_actor(other_heads, gcmsa_path)
     with pytest.raises(ValueError, match="cannot be loaded as GCMSA"):
         transfer_actor(other_heads, path)  # a MADDPG zip
-    with pytest.raises(ValueError, match="no such file"):
+    with pytest.raises(ValueError, match="does not exist"):
         transfer_actor(other_heads, tmp_path / "missing.zip")
 
 

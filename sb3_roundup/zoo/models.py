@@ -63,6 +63,17 @@ def find_model(
     return path
 
 
+def load_saved(cls: type[BaseAlgorithm], path: Path, what: str) -> BaseAlgorithm:
+    """``cls.load(path)`` on the CPU, with one clear error (naming ``what``, e.g. "model") for a
+    missing file or one that is not a ``cls`` model."""
+    if not path.exists():
+        raise ValueError(f"{what} {path} does not exist")
+    try:
+        return cls.load(path, device="cpu")
+    except Exception as err:  # noqa: BLE001 - a corrupt zip surfaces as many exception types
+        raise ValueError(f"{what} {path} cannot be loaded as {cls.__name__}: {type(err).__name__}: {err}") from None
+
+
 def load_for_scenario(algo: str, path: str | Path, env_id: str, env_kwargs: dict[str, Any] | None = None) -> BaseAlgorithm:
     """Load ``path`` as ``algo`` and check it fits ``env_id``'s observations.
 
@@ -70,13 +81,7 @@ def load_for_scenario(algo: str, path: str | Path, env_id: str, env_kwargs: dict
         observation layout (naming both).
     """
     path = Path(path)
-    if not path.exists():
-        raise ValueError(f"model {path} does not exist")
-    cls = algo_class(algo)
-    try:
-        model = cls.load(path, device="cpu")
-    except Exception as err:  # noqa: BLE001 - a corrupt zip surfaces as many exception types
-        raise ValueError(f"{path} cannot be loaded as {cls.__name__}: {type(err).__name__}: {err}") from None
+    model = load_saved(algo_class(algo), path, "model")
     cfg = make_config(env_id, **(env_kwargs or {}))
     layout = ObservationLayout.build(cfg.n_uavs, cfg.n_targets, cfg.n_obstacles)
     trained = getattr(model, "obs_layout", None)

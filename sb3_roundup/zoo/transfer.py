@@ -14,6 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from sb3_roundup.algorithms.base import CentralisedOffPolicyAlgorithm
+from sb3_roundup.zoo.models import load_saved
 
 #: Policy arguments that change what an actor computes without changing its weights' shapes (the
 #: shapes themselves are compared weight by weight): the source's and the new model's must agree.
@@ -28,13 +29,7 @@ def transfer_actor(model: CentralisedOffPolicyAlgorithm, source_path: str | Path
         differently (names the differing arguments or weights).
     """
     path = Path(source_path)
-    if not path.exists():
-        raise ValueError(f"--init-actor {path}: no such file")
-    cls = type(model)
-    try:
-        source = cls.load(path, device="cpu")
-    except Exception as err:  # noqa: BLE001 - a zip of another algorithm or a corrupt one fails in many ways
-        raise ValueError(f"--init-actor {path} cannot be loaded as {cls.__name__}: {type(err).__name__}: {err}") from None
+    source = load_saved(type(model), path, "--init-actor")
     theirs = {name: getattr(source.policy, name, None) for name in ACTOR_SEMANTICS}
     ours = {name: getattr(model.policy, name, None) for name in ACTOR_SEMANTICS}
     differing = [name for name in ACTOR_SEMANTICS if theirs[name] != ours[name]]
