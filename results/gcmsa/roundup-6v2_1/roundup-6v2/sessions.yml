@@ -10,3 +10,9 @@
   machine: Intel(R) Xeon(R) Processor, 2 cores
   torch_threads: 1
   device: cpu
+- steps_from: 659280
+  steps_to: 759312
+  wall_seconds: 352.5
+  machine: Intel(R) Xeon(R) Processor, 2 cores
+  torch_threads: 1
+  device: cpu
