@@ -233,7 +233,7 @@ def _curriculum_run(
 ) -> Path:
     """Stage 2's run folder of ``curriculum`` for ``seed``, training whichever stage is missing."""
     first_steps, second_steps = stage_budgets(curriculum, env_id, n_timesteps)
-    algo, stages = curriculum.algo, ((curriculum.first_env, first_steps), (env_id, second_steps))
+    algo = curriculum.algo
     warmup = {"critic_warmup": curriculum.critic_warmup}
     first = finished_run(log_folder, algo, curriculum.first_env, seed, first_steps)
     if first is None:
@@ -251,13 +251,13 @@ def _curriculum_run(
             seed,
             str(log_folder),
             hyperparams=warmup,
-            eval_freq=eval_freq or max(1, second_steps // 10),
+            eval_freq=eval_freq if eval_freq is not None else max(1, second_steps // 10),
             init_actor=str(init_actor),
             verbose=verbose,
         )
         second = train(second_args)
     elif verbose:
-        print(f"reusing {first} then {second} ({' then '.join(f'{steps:,} on {env}' for env, steps in stages)})")
+        print(f"reusing {first} ({first_steps:,} on {curriculum.first_env}) then {second} ({second_steps:,} on {env_id})")
     return second
 
 

@@ -41,6 +41,5 @@ def stage_budgets(curriculum: Curriculum, env_id: str, n_timesteps: int | None =
     ``n_timesteps`` agent-steps on ``env_id`` (default: its hyperparameter file's), split by episodes."""
     budget = n_timesteps or build_experiment(curriculum.algo, env_id).n_timesteps
     config, first = make_config(env_id), make_config(curriculum.first_env)
-    episodes = budget / (config.max_steps * config.n_uavs)
-    first_steps = round(curriculum.first_share * episodes) * first.max_steps * first.n_uavs
-    return int(first_steps), int(budget - round(curriculum.first_share * episodes) * config.max_steps * config.n_uavs)
+    first_episodes = round(curriculum.first_share * budget / (config.max_steps * config.n_uavs))
+    return first_episodes * first.max_steps * first.n_uavs, int(budget) - first_episodes * config.max_steps * config.n_uavs

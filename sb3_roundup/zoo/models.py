@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_roundup.env.config import make_config
 from sb3_roundup.env.observation import ObservationLayout
@@ -63,15 +64,23 @@ def find_model(
     return path
 
 
-def load_saved(cls: type[BaseAlgorithm], path: Path, what: str) -> BaseAlgorithm:
-    """``cls.load(path)`` on the CPU, with one clear error (naming ``what``, e.g. "model") for a
-    missing file or one that is not a ``cls`` model."""
+def load_saved(
+    cls: type[BaseAlgorithm], path: Path, what: str, env: VecEnv | None = None, device: str = "cpu"
+) -> BaseAlgorithm:
+    """``cls.load(path, env)``, with one clear error (naming ``what``, e.g. "model") for a missing
+    file or one that is not a ``cls`` model; with an env, a ``ValueError`` (the env does not fit the
+    model, which the load says itself) passes as it is."""
     if not path.exists():
         raise ValueError(f"{what} {path} does not exist")
     try:
-        return cls.load(path, device="cpu")
+        return cls.load(path, env=env, device=device)
+    except ValueError as err:
+        if env is not None:
+            raise
+        failure: Exception = err
     except Exception as err:  # noqa: BLE001 - a corrupt zip surfaces as many exception types
-        raise ValueError(f"{what} {path} cannot be loaded as {cls.__name__}: {type(err).__name__}: {err}") from None
+        failure = err
+    raise ValueError(f"{what} {path} cannot be loaded as {cls.__name__}: {type(failure).__name__}: {failure}") from None
 
 
 def load_for_scenario(algo: str, path: str | Path, env_id: str, env_kwargs: dict[str, Any] | None = None) -> BaseAlgorithm:

@@ -43,7 +43,7 @@ from sb3_roundup.env.vec_env import make_vec_env
 from sb3_roundup.zoo.algos import algo_class
 from sb3_roundup.zoo.callbacks import ResumableCheckpoint, RoundupEvalCallback, read_latest, save_model
 from sb3_roundup.zoo.hyperparams import Experiment, build_experiment
-from sb3_roundup.zoo.models import run_folders
+from sb3_roundup.zoo.models import load_saved, run_folders
 from sb3_roundup.zoo.training_log import TrainingLogCallback
 from sb3_roundup.zoo.transfer import transfer_actor
 
@@ -209,15 +209,7 @@ def resume(run_folder: str | Path, algo: str | None = None, env_id: str | None =
 
 def load_model(cls: type[BaseAlgorithm], path: str | Path, env: VecEnv, device: str) -> BaseAlgorithm:
     """``cls.load`` with a clear error for a missing or unreadable checkpoint."""
-    path = Path(path)
-    if not path.exists():
-        raise ValueError(f"checkpoint {path} does not exist")
-    try:
-        return cls.load(path, env=env, device=device)
-    except ValueError:
-        raise
-    except Exception as err:  # noqa: BLE001 - a corrupt zip surfaces as many exception types
-        raise ValueError(f"checkpoint {path} cannot be loaded as {cls.__name__}: {type(err).__name__}: {err}") from None
+    return load_saved(cls, Path(path), "checkpoint", env, device)
 
 
 def machine_description() -> str:
