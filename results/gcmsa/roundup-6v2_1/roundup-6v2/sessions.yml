@@ -11,8 +11,8 @@
   torch_threads: 1
   device: cpu
 - steps_from: 659280
-  steps_to: 759312
-  wall_seconds: 352.5
+  steps_to: 959376
+  wall_seconds: 1024.2
   machine: Intel(R) Xeon(R) Processor, 2 cores
   torch_threads: 1
   device: cpu
