@@ -122,10 +122,13 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
             if not args.json:
                 lo, hi = s["success_ci95"]
                 where = "" if start == "anywhere" else f" (targets start at {'an edge' if start == 'edge' else 'a corner'})"
+                caught = (
+                    f", targets caught {s['mean_targets_caught']:.2f} of {config.n_targets}" if config.n_targets > 1 else ""
+                )
                 print(
                     f"{args.algo} {scenario}{where}: success {s['success_rate']:.2f} (95% CI {lo:.2f}-{hi:.2f}) "
-                    f"over {s['episodes']} episodes, team reward {s['mean_team_reward']:.1f} +- {s['std_team_reward']:.1f}, "
-                    f"length {s['mean_length']:.0f}"
+                    f"over {s['episodes']} episodes{caught}, team reward {s['mean_team_reward']:.1f} "
+                    f"+- {s['std_team_reward']:.1f}, length {s['mean_length']:.0f}"
                 )
     if args.json:
         print(json.dumps(results if len(results) > 1 else results[0], indent=2))

@@ -26,6 +26,7 @@ class EpisodeStats:
     success: np.ndarray  # (E,) bool: every target caught
     team_reward: np.ndarray  # (E,) episode reward summed over the UAVs
     length: np.ndarray  # (E,) steps
+    caught: np.ndarray  # (E,) targets rounded up by the episode's end (partial progress on 2-target presets)
 
     @property
     def success_rate(self) -> float:
@@ -44,6 +45,7 @@ class EpisodeStats:
             "mean_team_reward": float(self.team_reward.mean()),
             "std_team_reward": float(self.team_reward.std()),
             "mean_length": float(self.length.mean()),
+            "mean_targets_caught": float(self.caught.mean()),
         }
 
 
@@ -72,6 +74,7 @@ def run_episodes(
     success = np.zeros(n_episodes, dtype=bool)
     team_reward = np.zeros(n_episodes)
     length = np.zeros(n_episodes, dtype=int)
+    caught = np.zeros(n_episodes, dtype=int)
     while running.any():
         actions = np.asarray(policy(core.observations()), dtype=np.float64).reshape(n_episodes, cfg.n_uavs)
         result = core.step(actions)
@@ -79,8 +82,9 @@ def run_episodes(
         length += running
         ended = running & (result.terminated | result.truncated)
         success |= ended & result.terminated
+        caught = np.where(ended, core.caught.sum(axis=1), caught)
         running &= ~ended
-    return EpisodeStats(success, team_reward, length)
+    return EpisodeStats(success, team_reward, length, caught)
 
 
 @dataclass

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from sb3_roundup.env.config import make_config
 from sb3_roundup.env.core import RoundupCore
-from sb3_roundup.env.rewards import compute_rewards, focus_targets
+from sb3_roundup.env.rewards import assigned_targets, compute_rewards, focus_targets
 from sb3_roundup.env.scripted import ScriptedController
 
 CFG = make_config("roundup-3v1")
@@ -73,12 +73,13 @@ def test_a_lone_uav_on_its_target_scores_the_bound(place):
     seed=st.integers(0, 2**31 - 1),
     scenario=st.sampled_from(["roundup-3v1", "roundup-4v1", "roundup-6v2", "roundup-8v2"]),
     detected_only=st.booleans(),
+    focus_rule=st.sampled_from(["nearest", "balanced"]),
 )
-def test_terms_are_bounded_and_catching_or_detecting_never_lowers_them(seed, scenario, detected_only):
-    """Catching a target never lowers anyone's distance term nor its catchers' angle term; with detected-only
-    shaping, detecting one never lowers anyone's distance term. (Others' angle terms may move: their
-    group changes.)"""
-    cfg = make_config(scenario, shaping_detected_only=detected_only)
+def test_terms_are_bounded_and_catching_or_detecting_never_lowers_them(seed, scenario, detected_only, focus_rule):
+    """Catching a target never lowers anyone's distance term nor its catchers' angle term, with either focus
+    rule; with detected-only shaping and the nearest focus, detecting one never lowers anyone's distance
+    term. (Others' angle terms may move: their group changes.)"""
+    cfg = make_config(scenario, shaping_detected_only=detected_only, shaping_focus=focus_rule)
     rng = np.random.default_rng(seed)
     n, m, L = cfg.n_uavs, cfg.n_targets, cfg.arena_size
     targets = rng.uniform(0, L, (m, 2))
@@ -89,16 +90,44 @@ def test_terms_are_bounded_and_catching_or_detecting_never_lowers_them(seed, sce
     distance, angle = shaping(cfg, uavs, targets, active, known)
     for term in (distance, angle):
         assert ((term >= -1.0 - 1e-12) & (term <= 0.0)).all()
-    focus, reach = focus_targets(uavs[None], targets[None], (active & known if detected_only else active)[None])
+    focus_of = assigned_targets if focus_rule == "balanced" else focus_targets
+    focus, reach = focus_of(uavs[None], targets[None], (active & known if detected_only else active)[None])
     for j in range(m):
         if active[j] and (known[j] or not detected_only):
             catchers = (focus[0] == j) & np.isfinite(reach[0])
             after = shaping(cfg, uavs, targets, active & (np.arange(m) != j), known)
             assert (after[0] >= distance - 1e-12).all()
             assert (after[1][catchers] >= angle[catchers] - 1e-12).all()
-        if not known[j] and detected_only:
+        if not known[j] and detected_only and focus_rule == "nearest":  # (balanced: a detection re-splits the team)
             after = shaping(cfg, uavs, targets, active, known | (np.arange(m) == j))
             assert (after[0] >= distance - 1e-12).all()
+
+
+def test_balanced_focus_splits_a_crowd_into_teams_of_encirclers():
+    cfg = make_config("roundup-6v2")
+    near, far = (1000.0, 1000.0), (3000.0, 3000.0)
+    # Five UAVs ring the first target, one waits by the second.
+    uavs = np.vstack([around(near, [0, 72, 144, 216], 150.0), around(near, [288], 400.0), around(far, [0])])
+    targets = np.array([near, far])
+    nearest, _ = focus_targets(uavs[None], targets[None], np.ones((1, 2), bool))
+    balanced, reach = assigned_targets(uavs[None], targets[None], np.ones((1, 2), bool))
+    np.testing.assert_array_equal(nearest[0], [0, 0, 0, 0, 0, 1])
+    # Nearest pairs first, three to a target: the three UAVs closest to the first one keep it.
+    np.testing.assert_array_equal(balanced[0], [0, 0, 0, 1, 1, 1])
+    assert reach[0, 4] == pytest.approx(np.linalg.norm(uavs[4] - far))
+    # The UAV by the second target is no longer alone on it, so its angle term leaves the bound.
+    assert shaping(cfg, uavs, targets)[1][5] == pytest.approx(-1.0)
+    assert shaping(cfg.replace(shaping_focus="balanced"), uavs, targets)[1][5] > -1.0
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), scenario=st.sampled_from(["roundup-3v1", "roundup-4v1"]))
+def test_balanced_focus_is_the_nearest_focus_with_one_target(seed, scenario):
+    cfg = make_config(scenario)
+    rng = np.random.default_rng(seed)
+    uavs, targets = rng.uniform(0, cfg.arena_size, (cfg.n_uavs, 2)), rng.uniform(0, cfg.arena_size, (1, 2))
+    for a, b in zip(shaping(cfg, uavs, targets), shaping(cfg.replace(shaping_focus="balanced"), uavs, targets), strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_detected_only_shaping_ignores_where_an_undetected_target_is():

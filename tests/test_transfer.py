@@ -2,9 +2,12 @@
 critic that learns alone for a while under it (``critic_warmup``), and how ``compare`` budgets
 and finds the two stages."""
 
+from collections import defaultdict
+
 import numpy as np
 import pytest
 import torch as th
+import torch.nn.functional as F
 import yaml
 
 from sb3_roundup import GCMSA, MADDPG, make_vec_env
@@ -60,6 +63,42 @@ def test_an_actor_that_does_not_fit_is_refused_with_the_reason(tmp_path):
         transfer_actor(other_heads, tmp_path / "missing.zip")
 
 
+@pytest.mark.parametrize("algo", [GCMSA, MADDPG])
+def test_the_actor_anchor_holds_the_transferred_actor_survives_saving_and_fades(algo, tmp_path):
+    _, path = saved(algo, "roundup-4v1", tmp_path)
+    env = make_vec_env("roundup-4v1", n_envs=2, seed=0, max_steps=20)
+    model = algo("MlpPolicy", env, seed=1, actor_anchor=5.0, actor_anchor_steps=4, **SHORT)
+    transfer_actor(model, path)
+    start = {k: v.clone() for k, v in model.actor.state_dict().items()}
+    assert all(th.equal(model.anchor_actor.state_dict()[k], v) for k, v in start.items())
+    model.learn(SHORT["learning_starts"] + 8)  # a few updates
+    assert any(not th.equal(model.actor.state_dict()[k], v) for k, v in start.items())  # the actor moves...
+    assert all(th.equal(model.anchor_actor.state_dict()[k], v) for k, v in start.items())  # ...its anchor does not
+    # Saved and loaded with the model (a resumed run keeps its anchor).
+    model.save(tmp_path / "anchored.zip")
+    loaded = algo.load(tmp_path / "anchored.zip", env=env)
+    assert all(th.equal(loaded.anchor_actor.state_dict()[k], v) for k, v in start.items())
+    # The term is the weight times the mean squared distance from the anchor's actions, falling to 0.
+    data = model.replay_buffer.sample(16)
+    own = model.actor(data.observations)
+    logs = defaultdict(list)
+    model._n_updates = 1
+    expected = 5.0 * 0.75 * F.mse_loss(own.actions, model.anchor_actor(data.observations, extras=False).actions)
+    assert th.allclose(model._anchor_loss(data, own, logs), expected)
+    model._n_updates = 4
+    assert model._anchor_loss(data, own, logs).item() == 0.0
+    assert logs["anchor_weight"] == [3.75, 0.0]
+
+
+def test_no_anchor_without_the_hyperparameter_and_bad_values_are_refused():
+    env = make_vec_env("roundup-3v1", n_envs=2, seed=0)
+    assert GCMSA("MlpPolicy", env, **SHORT).anchor_actor is None
+    with pytest.raises(ValueError, match=r"actor_anchor=-1.0 is invalid"):
+        GCMSA("MlpPolicy", env, actor_anchor=-1.0, **SHORT)
+    with pytest.raises(ValueError, match=r"actor_anchor_steps=0.5 is invalid"):
+        MADDPG("MlpPolicy", env, actor_anchor=1.0, actor_anchor_steps=0.5, **SHORT)
+
+
 def test_critic_warmup_trains_the_critic_and_its_target_alone_then_both():
     model = GCMSA("MlpPolicy", make_vec_env("roundup-3v1", n_envs=2, seed=0, max_steps=20), seed=0, critic_warmup=6, **SHORT)
     model.learn(SHORT["learning_starts"])  # fills the buffer, no update yet
@@ -92,6 +131,8 @@ def test_a_curriculum_keeps_the_presets_budget_in_episodes():
     # 2000 episodes: 500 of 200 steps x 4 UAVs on roundup-4v1, then 1500 of 200 x 6 (or x 8).
     assert stage_budgets(curriculum, "roundup-6v2") == (400_000, 1_800_000)
     assert stage_budgets(curriculum, "roundup-8v2") == (400_000, 2_400_000)
+    # Stage 2 anchors the transferred actor, so collapsed runs without the anchor are never reused.
+    assert curriculum.stage_two_hyperparams() == {"critic_warmup": 6000, "actor_anchor": 5.0}
 
 
 def test_compare_reuses_a_stage_2_run_only_with_the_same_stage_1_actor(tmp_path):

@@ -100,6 +100,7 @@ def test_bad_cli_input_is_one_line_and_a_nonzero_exit(tmp_path, capsys):
         (["train", "maddpg", "--resume", str(tmp_path)], "not a run folder"),
         (["train", "maddpg", "-i", str(tmp_path / "missing.zip"), "-f", str(tmp_path)], "missing.zip does not exist"),
         (["train", "gcmsa", "--init-actor", str(tmp_path / "missing.zip"), "-f", str(tmp_path)], "missing.zip does not exist"),
+        (["train", "gcmsa", "-f", str(tmp_path), "-params", "actor_anchor:5.0"], "actor_anchor=5.0 keeps the actor near"),
         (["train", "bogus"], "invalid choice: 'bogus' (choose from 'ddpg', 'gcmsa'"),
         (["evaluate", "gcmsa", "--env", "roundup-9v9"], "invalid choice: 'roundup-9v9' (choose from 'roundup-3v1'"),
     ]:

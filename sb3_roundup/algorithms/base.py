@@ -15,6 +15,7 @@ Subclasses add loss terms through :meth:`_extra_critic_loss` and :meth:`_extra_a
 
 from __future__ import annotations
 
+import copy
 import io
 import pathlib
 from collections import defaultdict
@@ -120,6 +121,8 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         target_noise_clip: float = 0.5,
         max_grad_norm: float | None = 10.0,
         critic_warmup: int = 0,
+        actor_anchor: float = 0.0,
+        actor_anchor_steps: int = 0,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -134,6 +137,10 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             raise ValueError(f"policy_delay={policy_delay} is invalid: must be >= 1")
         if not isinstance(critic_warmup, int) or critic_warmup < 0:
             raise ValueError(f"critic_warmup={critic_warmup!r} is invalid: must be an integer >= 0")
+        if not actor_anchor >= 0:
+            raise ValueError(f"actor_anchor={actor_anchor!r} is invalid: must be a number >= 0")
+        if not isinstance(actor_anchor_steps, int) or actor_anchor_steps < 0:
+            raise ValueError(f"actor_anchor_steps={actor_anchor_steps!r} is invalid: must be an integer >= 0")
         if target_policy_noise < 0 or target_noise_clip < 0:
             raise ValueError(f"target_policy_noise={target_policy_noise}, target_noise_clip={target_noise_clip}: must be >= 0")
         self._env_structure = arena_structure(env) if isinstance(env, VecEnv) else None
@@ -169,6 +176,8 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         self.target_noise_clip = target_noise_clip
         self.max_grad_norm = max_grad_norm
         self.critic_warmup = critic_warmup
+        self.actor_anchor, self.actor_anchor_steps = actor_anchor, actor_anchor_steps
+        self.anchor_actor: th.nn.Module | None = None
         if self._env_structure is not None:
             self.n_agents, self.obs_layout = self._env_structure
         if _init_setup_model:
@@ -184,6 +193,9 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         self.policy_kwargs = {**self.policy_kwargs, "n_agents": self.n_agents, "obs_layout": self.obs_layout}
         super()._setup_model()
         self._create_aliases()
+        if self.actor_anchor > 0:
+            # A frozen copy of the actor the run starts from (``--init-actor`` loads into it too).
+            self.anchor_actor = copy.deepcopy(self.actor).requires_grad_(False).eval()
 
     def _create_aliases(self) -> None:
         self.actor = self.policy.actor
@@ -276,10 +288,12 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             super().save_replay_buffer(file)
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "actor", "critic", "actor_target", "critic_target", "_env_structure"]
+        excluded = ["actor", "critic", "actor_target", "critic_target", "anchor_actor", "_env_structure"]
+        return [*super()._excluded_save_params(), *excluded]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        return ["policy", "actor.optimizer", "critic.optimizer"], []
+        anchor = ["anchor_actor"] if self.anchor_actor is not None else []
+        return ["policy", "actor.optimizer", "critic.optimizer", *anchor], []
 
     # ----------------------------------------------------------------- train
     def train(self, gradient_steps: int, batch_size: int = 256) -> None:
@@ -348,7 +362,23 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         logs["pg_loss"].append(pg_loss.item())
         if own.attention_entropy is not None:
             logs["attention_entropy"].append(own.attention_entropy.item())
-        return pg_loss + self._extra_actor_loss(data, own, critic_output, logs)
+        return pg_loss + self._anchor_loss(data, own, logs) + self._extra_actor_loss(data, own, critic_output, logs)
+
+    def _anchor_loss(self, data: JointReplayBufferSamples, own: ActorOutput, logs: dict[str, list[float]]) -> th.Tensor:
+        """``actor_anchor`` (decayed) times the mean squared distance from the starting actor's actions."""
+        if self.anchor_actor is None:
+            return th.zeros((), device=self.device)
+        weight = self.actor_anchor
+        if self.actor_anchor_steps > 0:
+            weight *= max(0.0, 1.0 - (self._n_updates - self.critic_warmup) / self.actor_anchor_steps)
+        logs["anchor_weight"].append(weight)
+        if weight == 0:
+            return th.zeros((), device=self.device)
+        with th.no_grad():
+            anchored = self.anchor_actor(data.observations, extras=False).actions
+        distance = F.mse_loss(own.actions, anchored)
+        logs["anchor_loss"].append(distance.item())
+        return weight * distance
 
     def _extra_critic_loss(
         self, data: JointReplayBufferSamples, output: CriticOutput, logs: dict[str, list[float]]

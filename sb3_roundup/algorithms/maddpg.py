@@ -44,6 +44,12 @@ class MADDPG(CentralisedOffPolicyAlgorithm):
     :param critic_warmup: the first ``critic_warmup`` gradient steps train only the critic (and its
         target), so that an actor started from another model (``sb3-roundup train --init-actor``) is
         not steered by a critic that has not learned yet. 0 (the default) trains both from the start.
+    :param actor_anchor: weight of the mean squared distance between the actor's actions and those of
+        a frozen copy of the actor the run started from (its ``--init-actor``), added to the actor
+        loss, as TD3+BC adds its behaviour cloning term: it keeps a transferred actor near what it
+        could do while a fresh critic is still wrong. 0 (the default) adds nothing.
+    :param actor_anchor_steps: gradient steps after ``critic_warmup`` over which ``actor_anchor``
+        falls linearly to 0 (0: it stays constant).
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: tensorboard log folder.
     :param policy_kwargs: extra policy arguments (``net_arch``, ``n_critics``, ...).

@@ -13,6 +13,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+#: The values of ``RoundupConfig.shaping_focus``.
+SHAPING_FOCUS = ("nearest", "balanced")
+
 
 @dataclass(frozen=True)
 class RoundupConfig:
@@ -55,6 +58,19 @@ class RoundupConfig:
         (what the observations show; an undetected target then counts as not begun). Off by default:
         on the full roundup-3v1 GCMSA learned better with the shaping on every target's true position
         (0.91 against 0.79 mean success over 4 seeds at 400k agent-steps; docs/environment.md).
+    :param shaping_focus: which target each UAV's distance and angle terms score (its *focus*):
+        ``"nearest"`` (the default), the nearest pursued target; ``"balanced"``, the target the
+        greedy nearest-pair assignment gives it, at most ceil(N / pursued targets) UAVs to each (the
+        scripted controller's split), so that the shaping asks for teams of encirclers rather than
+        for every UAV on the nearest target. The same with one target; a training aid for the
+        two-target presets (docs/results.md, "roundup-6v2"). With ``shaping_detected_only`` a
+        detection re-splits the team, which can move a UAV's focus further away.
+    :param observe_caught_targets: a caught target's observation token keeps its position, heading
+        and known flag (True, as in sb3-roundup 0.1), or is zeros but for its caught flag (False, the
+        default), so that the UAVs attend to the targets still to round up. Only two-target presets
+        see a caught target before their episode ends: there a roundup-4v1 GCMSA actor, unchanged,
+        rounded up both targets of roundup-6v2 in a 2.5 km arena in 76-83% of 100 episodes with
+        caught targets hidden against 10-12% with them shown (docs/results.md, "roundup-6v2").
     """
 
     arena_size: float = 2500.0
@@ -86,6 +102,8 @@ class RoundupConfig:
     reward_collision: float = 0.5
     reward_success: float = 10.0
     shaping_detected_only: bool = False
+    shaping_focus: str = "nearest"
+    observe_caught_targets: bool = False
 
     def __post_init__(self) -> None:
         if self.interception_radius is None:
@@ -145,6 +163,10 @@ class RoundupConfig:
                 fail(name, "must be a finite number >= 0")
         if not isinstance(self.shaping_detected_only, bool):
             fail("shaping_detected_only", "must be true or false")
+        if not isinstance(self.observe_caught_targets, bool):
+            fail("observe_caught_targets", "must be true or false")
+        if self.shaping_focus not in SHAPING_FOCUS:
+            fail("shaping_focus", f"must be one of {list(SHAPING_FOCUS)}")
         if self.n_uavs < self.min_encirclers:
             fail("n_uavs", f"must be >= min_encirclers={self.min_encirclers}")
         if self.perception_range >= self.detection_range:

@@ -250,6 +250,7 @@ class RoundupCore:
             cfg.arena_size,
             cfg.obstacle_radius,
             cfg.uav_radius,
+            cfg.observe_caught_targets,
         )
 
 

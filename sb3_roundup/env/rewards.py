@@ -4,8 +4,9 @@ Every term lies in [-1, 0] (the success bonus aside), then is weighted by the co
 ``RoundupConfig`` (alpha, beta, gamma, delta of Eq. 19).
 
 **What the distance and angle terms score.** Each UAV works on its *focus*: the nearest target
-not yet caught (with ``shaping_detected_only``: the nearest detected one). The two terms are
-means over the M targets:
+not yet caught (with ``shaping_detected_only``: the nearest detected one; with
+``shaping_focus="balanced"``: the one the greedy assignment of at most ceil(N / M) UAVs per target
+gives it). The two terms are means over the M targets:
 
 * a caught target scores 0 (its job is done: the best value);
 * an uncaught target that is not the UAV's focus scores -1 (the worst value);
@@ -45,6 +46,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sb3_roundup.env.assignment import assign_targets
 from sb3_roundup.env.config import RoundupConfig
 from sb3_roundup.env.encirclement import encirclement_context
 from sb3_roundup.env.geometry import TWO_PI, nearest_wall_distance, norm, reduce_small
@@ -61,6 +63,15 @@ def focus_targets(uav_pos: np.ndarray, target_pos: np.ndarray, pursued: np.ndarr
         focus = np.where(closer, j, focus)
         best = np.where(closer, dist[..., j], best)
     return focus, best
+
+
+def assigned_targets(uav_pos: np.ndarray, target_pos: np.ndarray, pursued: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each UAV's assigned target ``(B, N)`` (:func:`~sb3_roundup.env.assignment.assign_targets`) and the
+    distance to it ``(B, N)`` (inf if none): the focus of ``shaping_focus="balanced"``."""
+    group = assign_targets(uav_pos, target_pos, pursued)
+    focus = np.maximum(group, 0)
+    chosen = target_pos[np.arange(len(group))[:, None], focus]  # (B, N, 2)
+    return focus, np.where(group >= 0, norm(uav_pos - chosen), np.inf)
 
 
 def angular_gaps(bearing: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -137,7 +148,10 @@ def compute_rewards(
     n_arenas, n_uavs = uav_pos.shape[:2]
     n_targets = target_pos.shape[1]
     pursued = active & known if cfg.shaping_detected_only else active
-    focus, dist = focus_targets(uav_pos, target_pos, pursued)
+    if cfg.shaping_focus == "balanced":
+        focus, dist = assigned_targets(uav_pos, target_pos, pursued)
+    else:
+        focus, dist = focus_targets(uav_pos, target_pos, pursued)
     has_focus = np.isfinite(dist)
     focus_pos = target_pos[np.arange(n_arenas)[:, None], focus]  # (B, N, 2)
     to_uav = uav_pos - focus_pos

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sb3_roundup.env.assignment import assign_targets
 from sb3_roundup.env.config import RoundupConfig
 from sb3_roundup.env.geometry import wrap_angle
 from sb3_roundup.env.observation import ObservationLayout
@@ -60,7 +61,7 @@ class ScriptedController:
         pursue = known & ~caught
 
         goal = self._search_goal(pos, heading)
-        group = self._assign(pos, target_pos, pursue)  # (B, N) target index or -1
+        group = assign_targets(pos, target_pos, pursue)  # (B, N) target index or -1
         if (group >= 0).any():
             goal = np.where((group >= 0)[..., None], self._ring_goal(pos, target_pos, group), goal)
 
@@ -78,27 +79,6 @@ class ScriptedController:
         up = np.where(going_up, pos[..., 1] < L - margin, pos[..., 1] < margin)
         goal_y = np.where(up, pos[..., 1] + L / 4, pos[..., 1] - L / 4)
         return np.stack([strip_x, goal_y], axis=-1)
-
-    def _assign(self, pos: np.ndarray, target_pos: np.ndarray, pursue: np.ndarray) -> np.ndarray:
-        """Greedy nearest-pair assignment of UAVs to pursued targets, at most ceil(N / pursued) each."""
-        B, N = pos.shape[:2]
-        M = target_pos.shape[1]
-        dist = np.linalg.norm(pos[:, :, None, :] - target_pos[:, None, :, :], axis=-1)
-        dist = np.where(pursue[:, None, :], dist, np.inf)
-        capacity = np.ceil(N / np.maximum(pursue.sum(axis=1), 1)).astype(int)  # (B,)
-        group = np.full((B, N), -1)
-        load = np.zeros((B, M), dtype=int)
-        rows = np.arange(B)
-        for _ in range(N):
-            flat = dist.reshape(B, -1).argmin(axis=1)
-            uav, tgt = np.divmod(flat, M)
-            valid = np.isfinite(dist[rows, uav, tgt])
-            group[rows[valid], uav[valid]] = tgt[valid]
-            load[rows[valid], tgt[valid]] += 1
-            dist[rows, uav, :] = np.inf
-            full = load >= capacity[:, None]
-            dist = np.where(full[:, None, :], np.inf, dist)
-        return group
 
     def _ring_goal(self, pos: np.ndarray, target_pos: np.ndarray, group: np.ndarray) -> np.ndarray:
         cfg = self.config

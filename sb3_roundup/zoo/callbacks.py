@@ -5,6 +5,7 @@ Both count agent-steps (``model.num_timesteps``), as every step count of the pac
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_roundup.atomic import atomic_file
+from sb3_roundup.env.config import make_config
 from sb3_roundup.evaluation import EpisodeStats, model_policy, run_episodes
 
 #: Evaluation episode k of a training run is seeded with EVAL_SEED + k: never a training arena's seed
@@ -59,8 +61,10 @@ class Evaluations:
 
 class RoundupEvalCallback(BaseCallback):
     """Every ``eval_freq`` agent-steps, play ``n_episodes`` held-out episodes with the deterministic policy,
-    log ``eval/success_rate``, ``eval/team_reward`` (the paper's, summed over the UAVs) and
-    ``eval/length``, append them to ``evaluations.npz`` and keep ``best_model.zip`` by success rate.
+    log ``eval/success_rate``, ``eval/team_reward`` (the paper's, summed over the UAVs),
+    ``eval/length`` and ``eval/targets_caught`` (mean targets rounded up per episode), append each
+    episode's success, team reward and length to ``evaluations.npz`` and keep ``best_model.zip`` by
+    success rate.
 
     :param env_id: the scenario; ``env_kwargs`` its RoundupConfig overrides.
     :param run_folder: where ``evaluations.npz``, ``best_model.zip`` and ``best.yml`` go.
@@ -79,6 +83,7 @@ class RoundupEvalCallback(BaseCallback):
     ) -> None:
         super().__init__(verbose)
         self.env_id, self.env_kwargs = env_id, env_kwargs
+        self.n_targets = make_config(env_id, **env_kwargs).n_targets
         self.run_folder = run_folder
         self.eval_freq, self.n_episodes, self.n_eval_envs = eval_freq, n_episodes, max(1, n_eval_envs)
         self.evaluations = Evaluations(run_folder / "evaluations.npz")
@@ -98,14 +103,18 @@ class RoundupEvalCallback(BaseCallback):
         for start in range(0, self.n_episodes, self.n_eval_envs):
             count = min(self.n_eval_envs, self.n_episodes - start)
             batches.append(run_episodes(self.env_id, policy, count, seed=EVAL_SEED + start, **self.env_kwargs))
-        stats = EpisodeStats(*(np.concatenate([getattr(b, f) for b in batches]) for f in ("success", "team_reward", "length")))
+        stats = EpisodeStats(
+            *(np.concatenate([getattr(b, f.name) for b in batches]) for f in dataclasses.fields(EpisodeStats))
+        )
         self.evaluations.add(self.num_timesteps, stats)
         self.logger.record("eval/success_rate", stats.success_rate)
         self.logger.record("eval/team_reward", float(stats.team_reward.mean()))
         self.logger.record("eval/length", float(stats.length.mean()))
+        self.logger.record("eval/targets_caught", float(stats.caught.mean()))
         if self.verbose:
+            caught = f", targets caught {stats.caught.mean():.2f} of {self.n_targets}" if self.n_targets > 1 else ""
             print(
-                f"eval at {self.num_timesteps:,} agent-steps: success {stats.success_rate:.2f}, "
+                f"eval at {self.num_timesteps:,} agent-steps: success {stats.success_rate:.2f}{caught}, "
                 f"team reward {stats.team_reward.mean():.1f} ({self.n_episodes} episodes)",
                 flush=True,
             )

@@ -234,7 +234,7 @@ def _curriculum_run(
     """Stage 2's run folder of ``curriculum`` for ``seed``, training whichever stage is missing."""
     first_steps, second_steps = stage_budgets(curriculum, env_id, n_timesteps)
     algo = curriculum.algo
-    warmup = {"critic_warmup": curriculum.critic_warmup}
+    stage_two = curriculum.stage_two_hyperparams()
     first = finished_run(log_folder, algo, curriculum.first_env, seed, first_steps)
     if first is None:
         first_args = TrainArgs(
@@ -242,7 +242,7 @@ def _curriculum_run(
         )
         first = train(first_args)
     init_actor = first / f"{curriculum.first_env}.zip"
-    second = finished_run(log_folder, algo, env_id, seed, second_steps, warmup, init_actor)
+    second = finished_run(log_folder, algo, env_id, seed, second_steps, stage_two, init_actor)
     if second is None:
         second_args = TrainArgs(
             algo,
@@ -250,7 +250,7 @@ def _curriculum_run(
             second_steps,
             seed,
             str(log_folder),
-            hyperparams=warmup,
+            hyperparams=stage_two,
             eval_freq=eval_freq if eval_freq is not None else max(1, second_steps // 10),
             init_actor=str(init_actor),
             verbose=verbose,

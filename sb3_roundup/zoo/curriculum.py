@@ -19,20 +19,28 @@ class Curriculum:
     :param first_env: stage 1's preset.
     :param first_share: the share of the preset's episodes that stage 1 plays.
     :param critic_warmup: stage 2's gradient steps that train only the fresh critic under the
-        transferred actor."""
+        transferred actor.
+    :param actor_anchor: stage 2's weight of the distance from the transferred actor's actions in
+        the actor loss (the ``actor_anchor`` hyperparameter; 0 leaves it out)."""
 
     algo: str
     first_env: str
     first_share: float
     critic_warmup: int
+    actor_anchor: float = 0.0
+
+    def stage_two_hyperparams(self) -> dict[str, float]:
+        """The ``-params`` overrides of stage 2."""
+        anchor = {"actor_anchor": self.actor_anchor} if self.actor_anchor > 0 else {}
+        return {"critic_warmup": self.critic_warmup, **anchor}
 
 
 CURRICULA: dict[str, Curriculum] = {
     # A quarter of the episodes on roundup-4v1 (500 of 2000: 400,000 agent-steps, where GCMSA's
     # recipe solves 4v1), then the rest on the preset, where GCMSA from scratch learns nothing on
-    # roundup-6v2. Not a working recipe yet: on roundup-6v2 the fine-tuned actor collapses once it
-    # trains (docs/results.md, "roundup-6v2").
-    "gcmsa-curriculum": Curriculum("gcmsa", "roundup-4v1", 0.25, 6000),
+    # roundup-6v2. Without the anchor the fine-tuned actor collapses once it trains; with it (5.0)
+    # it holds what it brought (docs/results.md, "roundup-6v2").
+    "gcmsa-curriculum": Curriculum("gcmsa", "roundup-4v1", 0.25, 6000, actor_anchor=5.0),
 }
 
 

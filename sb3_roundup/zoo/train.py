@@ -172,6 +172,10 @@ def _new_model(args: TrainArgs, experiment: Experiment, env: VecEnv) -> BaseAlgo
     if args.init_actor:
         steps = transfer_actor(model, args.init_actor)
         print(f"actor from {args.init_actor} ({steps:,} agent-steps); the critic starts fresh")
+    elif getattr(model, "actor_anchor", 0) > 0:
+        raise ValueError(
+            f"actor_anchor={model.actor_anchor} keeps the actor near the one it started from: it needs --init-actor"
+        )
     return model
 
 

@@ -22,7 +22,8 @@ ACTOR_SEMANTICS = ("n_heads", "cognition_on_path", "cognition_sampling")
 
 
 def transfer_actor(model: CentralisedOffPolicyAlgorithm, source_path: str | Path) -> int:
-    """Copy the actor of the model saved at ``source_path`` into ``model``'s actor and actor target.
+    """Copy the actor of the model saved at ``source_path`` into ``model``'s actor, actor target and, with
+    ``actor_anchor``, the frozen copy the actor loss keeps it near.
 
     :return: the agent-steps the source was trained for (for the run's budget).
     :raises ValueError: if the source is missing, of another algorithm, or its actor is shaped
@@ -49,6 +50,7 @@ def transfer_actor(model: CentralisedOffPolicyAlgorithm, source_path: str | Path
             f"--init-actor {path}: its actor's weights do not fit this run's actor ({'; '.join(mismatched)}): "
             "the networks are of other sizes, or (MADDPG) the presets have other observation layouts"
         )
-    model.actor.load_state_dict(weights)
-    model.actor_target.load_state_dict(weights)
+    for actor in (model.actor, model.actor_target, model.anchor_actor):
+        if actor is not None:  # (the anchor exists with the actor_anchor hyperparameter)
+            actor.load_state_dict(weights)
     return int(source.num_timesteps)

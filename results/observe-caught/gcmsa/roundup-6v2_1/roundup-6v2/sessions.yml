@@ -16,3 +16,9 @@
   machine: Intel(R) Xeon(R) Processor, 2 cores
   torch_threads: 1
   device: cpu
+- steps_from: 959376
+  steps_to: 1560768
+  wall_seconds: 1988.0
+  machine: Intel(R) Xeon(R) Processor, 2 cores
+  torch_threads: 1
+  device: cpu
