@@ -69,8 +69,8 @@ class RoundupConfig:
         and known flag (True, as in sb3-roundup 0.1), or is zeros but for its caught flag (False, the
         default), so that the UAVs attend to the targets still to round up. Only two-target presets
         see a caught target before their episode ends: there a roundup-4v1 GCMSA actor, unchanged,
-        rounded up both targets of roundup-6v2 in a 2.5 km arena in 76-83% of 100 episodes with
-        caught targets hidden against 10-12% with them shown (docs/results.md, "roundup-6v2").
+        rounded up both targets of roundup-6v2 in a 2.5 km arena in 80-84% of 100 episodes with
+        caught targets hidden against 4-7% with them shown (two actors; docs/results.md, "roundup-6v2").
     """
 
     arena_size: float = 2500.0
