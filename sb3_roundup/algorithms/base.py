@@ -362,12 +362,12 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         logs["pg_loss"].append(pg_loss.item())
         if own.attention_entropy is not None:
             logs["attention_entropy"].append(own.attention_entropy.item())
-        return pg_loss + self._anchor_loss(data, own, logs) + self._extra_actor_loss(data, own, critic_output, logs)
+        loss = pg_loss + self._extra_actor_loss(data, own, critic_output, logs)
+        return loss if self.anchor_actor is None else loss + self._anchor_loss(data, own, logs)
 
     def _anchor_loss(self, data: JointReplayBufferSamples, own: ActorOutput, logs: dict[str, list[float]]) -> th.Tensor:
         """``actor_anchor`` (decayed) times the mean squared distance from the starting actor's actions."""
-        if self.anchor_actor is None:
-            return th.zeros((), device=self.device)
+        assert self.anchor_actor is not None, "the anchor exists only with actor_anchor > 0"
         weight = self.actor_anchor
         if self.actor_anchor_steps > 0:
             weight *= max(0.0, 1.0 - (self._n_updates - self.critic_warmup) / self.actor_anchor_steps)
