@@ -3,9 +3,10 @@
 GCMSA's actor has no weight that depends on a preset's counts (``sb3_roundup/zoo/transfer.py``),
 so a roundup-4v1 actor can act on roundup-6v2 or 8v2 as it is. This plays episodes with it
 (seeded as training-time evaluations are) and prints, per setting, the share of episodes that
-caught 0, 1, ... targets, the success rate and the mean step of the first catch, with caught
-targets hidden from the observations (the default) and shown (``observe_caught_targets=True``,
-as in sb3-roundup 0.1):
+caught 0, 1, ... targets, the success rate, the mean step of the first catch and how soon the
+team found its first and second target, with caught targets hidden from the observations (the
+default) and shown (``observe_caught_targets=True``, as in sb3-roundup 0.1); ``--scripted`` adds
+the scripted controller's row for each setting, for scale:
 
     python benchmarks/zero_shot_transfer.py results/curriculum/gcmsa/roundup-4v1_1/roundup-4v1.zip \
         --env roundup-6v2 roundup-8v2 --env-kwargs '{}' '{"arena_size": 2500.0}'
@@ -24,29 +25,43 @@ import numpy as np
 from sb3_roundup import GCMSA, make_vec_env
 from sb3_roundup.env.config import SCENARIOS, make_config
 from sb3_roundup.env.core import RoundupCore
+from sb3_roundup.env.scripted import ScriptedController
 from sb3_roundup.evaluation import model_policy
 from sb3_roundup.zoo.callbacks import EVAL_SEED
 from sb3_roundup.zoo.models import load_saved
 from sb3_roundup.zoo.transfer import transfer_actor
 
 
-def catches(config, policy, episodes: int) -> tuple[np.ndarray, float]:
-    """Targets caught per episode ``(E,)`` and the mean step of the first catch (NaN if none)."""
+def catches(config, policy, episodes: int) -> tuple[np.ndarray, float, np.ndarray]:
+    """Targets caught per episode ``(E,)``, the mean step of the first catch (NaN if none), and the
+    step at which the team first knew its first, second, ... target ``(E, M)`` (NaN: never)."""
     core = RoundupCore(config, episodes)
     core.reset_arenas(range(episodes), seeds=[EVAL_SEED + k for k in range(episodes)])
     running = np.ones(episodes, dtype=bool)
     caught = np.zeros(episodes, dtype=int)
     first = np.full(episodes, np.nan)
+    known_at = np.full((episodes, config.n_targets), np.nan)
     for step in range(1, config.max_steps + 1):
         result = core.step(np.asarray(policy(core.observations()), dtype=np.float64).reshape(episodes, config.n_uavs))
         now = core.caught.sum(axis=1)
         first = np.where(np.isnan(first) & (now > 0) & running, step, first)
+        known_at = np.where(np.isnan(known_at) & core.known & running[:, None], step, known_at)
         ended = running & (result.terminated | result.truncated)
         caught = np.where(ended, now, caught)
         running &= ~ended
         if not running.any():
             break
-    return caught, float(np.nanmean(first)) if np.isfinite(first).any() else float("nan")
+    first_catch = float(np.nanmean(first)) if np.isfinite(first).any() else float("nan")
+    return caught, first_catch, np.sort(known_at, axis=1)  # NaN sorts last: column j is the (j+1)-th target found
+
+
+def found(known_at: np.ndarray) -> str:
+    """``share found (median step)`` of the first, second, ... target found."""
+    cells = []
+    for column in known_at.T:
+        seen = np.isfinite(column)
+        cells.append(f"{seen.mean():.2f} ({np.median(column[seen]):.0f})" if seen.any() else "0.00")
+    return " / ".join(cells)
 
 
 def main() -> None:
@@ -55,14 +70,18 @@ def main() -> None:
     parser.add_argument("--env", nargs="+", default=["roundup-6v2"], choices=sorted(SCENARIOS))
     parser.add_argument("--env-kwargs", nargs="+", default=["{}"], help="RoundupConfig overrides as JSON, one setting each")
     parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--scripted", action="store_true", help="add the scripted controller's row for each setting")
     args = parser.parse_args()
     source = load_saved(GCMSA, Path(args.source), "source")
     kwargs = {
         k: source.policy_kwargs[k] for k in ("embed_dim", "n_heads", "net_arch", "latent_dim") if k in source.policy_kwargs
     }
     print(f"actor of {args.source} ({source.num_timesteps:,} agent-steps), {args.episodes} episodes per row")
-    print("| preset | overrides | caught targets | share of episodes catching 0 / 1 / ... | success | first catch (step) |")
-    print("|---|---|---|---|---:|---:|")
+    print(
+        "| preset | overrides | caught targets | share of episodes catching 0 / 1 / ... | success | first catch (step) "
+        "| 1st / 2nd / ... target found: share of episodes (median step) |"
+    )
+    print("|---|---|---|---|---:|---:|---|")
     for env_id in args.env:
         model = GCMSA("MlpPolicy", make_vec_env(env_id, 1), device="cpu", policy_kwargs=kwargs)
         transfer_actor(model, args.source)
@@ -70,11 +89,19 @@ def main() -> None:
         for overrides in map(json.loads, args.env_kwargs):
             for observe in (False, True):
                 config = make_config(env_id, **overrides, observe_caught_targets=observe)
-                caught, first = catches(config, model_policy(model), args.episodes)
+                caught, first, known_at = catches(config, model_policy(model), args.episodes)
                 shares = np.bincount(caught, minlength=config.n_targets + 1) / args.episodes
                 print(
                     f"| {env_id} | {json.dumps(overrides)} | {'shown' if observe else 'hidden'} | "
-                    f"{' / '.join(f'{s:.2f}' for s in shares)} | {shares[-1]:.2f} | {first:.0f} |"
+                    f"{' / '.join(f'{s:.2f}' for s in shares)} | {shares[-1]:.2f} | {first:.0f} | {found(known_at)} |"
+                )
+            if args.scripted:
+                config = make_config(env_id, **overrides)
+                caught, first, known_at = catches(config, ScriptedController(config), args.episodes)
+                shares = np.bincount(caught, minlength=config.n_targets + 1) / args.episodes
+                print(
+                    f"| {env_id} | {json.dumps(overrides)} | scripted controller | "
+                    f"{' / '.join(f'{s:.2f}' for s in shares)} | {shares[-1]:.2f} | {first:.0f} | {found(known_at)} |"
                 )
 
 

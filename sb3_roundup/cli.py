@@ -332,7 +332,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=True,
         help="keep the newest replay buffer with the checkpoints, so a killed run resumes exactly (default on)",
     )
-    p.add_argument("-i", "--trained-agent", help="continue training this saved model (.zip) in a new run folder")
+    p.add_argument(
+        "-i",
+        "--trained-agent",
+        help="continue training this saved model (.zip) in a new run folder, with the replay buffer saved with it if any",
+    )
     p.add_argument(
         "--init-actor",
         metavar="MODEL",

@@ -13,7 +13,7 @@ import yaml
 from sb3_roundup import GCMSA, MADDPG, make_vec_env
 from sb3_roundup.policies.gcmsa import GCMSAActor
 from sb3_roundup.zoo.compare import finished_run
-from sb3_roundup.zoo.curriculum import CURRICULA, stage_budgets
+from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum, stage_budgets
 from sb3_roundup.zoo.shipped import _first_stage, model_card
 from sb3_roundup.zoo.train import TrainArgs
 from sb3_roundup.zoo.transfer import transfer_actor
@@ -151,6 +151,50 @@ def test_compare_reuses_a_stage_2_run_only_with_the_same_stage_1_actor(tmp_path)
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_800_000, warmup) == plain
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_800_000, warmup, first / "roundup-4v1.zip") == staged
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_800_000, warmup, tmp_path / "other.zip") is None
+
+
+def test_a_rehearsal_adds_a_stage_in_the_same_budget_of_episodes():
+    curriculum = Curriculum(
+        "gcmsa",
+        "roundup-4v1",
+        0.25,
+        3000,
+        1.0,
+        10_000,
+        rehearsal={"arena_size": 2500.0},
+        rehearsal_share=0.25,
+        hyperparams={"learning_rate": 5e-4},
+    )
+    # 2000 episodes: 500 on roundup-4v1, 500 on the preset in a 2.5 km arena, 1000 on the preset.
+    assert stage_budgets(curriculum, "roundup-6v2") == (400_000, 600_000, 1_200_000)
+    assert stage_budgets(curriculum, "roundup-8v2") == (400_000, 800_000, 1_600_000)
+    assert curriculum.stage_two_hyperparams() == {
+        "critic_warmup": 3000,
+        "actor_anchor": 1.0,
+        "actor_anchor_steps": 10_000,
+        "learning_rate": 5e-4,
+    }
+
+
+def test_compare_reuses_a_rehearsal_and_its_continuation_only_with_the_same_settings(tmp_path):
+    def run(name, n_timesteps, **args):
+        folder = tmp_path / "gcmsa" / name
+        (folder / "roundup-6v2").mkdir(parents=True)
+        (folder / "roundup-6v2.zip").write_bytes(b"")
+        stored = {"seed": 0, "n_timesteps": n_timesteps, "hyperparams": {}, "env_kwargs": {}, "trained_agent": None}
+        (folder / "roundup-6v2" / "args.yml").write_text(yaml.safe_dump(stored | args))
+        return folder
+
+    small = {"arena_size": 2500.0}
+    rehearsal = run("roundup-6v2_1", 600_000, env_kwargs=small)
+    continued = run("roundup-6v2_2", 1_200_000, trained_agent=str(rehearsal / "checkpoints" / "rl_model_600000_steps.zip"))
+    plain = run("roundup-6v2_3", 1_200_000)
+    assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 600_000, env_kwargs=small) == rehearsal
+    assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 600_000, env_kwargs={"arena_size": 3000.0}) is None
+    assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 600_000) is None
+    assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_200_000, continued_from=rehearsal) == continued
+    assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_200_000, continued_from=plain) is None
+    assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_200_000) == plain
 
 
 def test_the_card_of_a_stage_2_model_names_its_first_stage(tmp_path):

@@ -187,6 +187,22 @@ def test_ctrl_c_saves_the_model_and_a_checkpoint_and_exits_cleanly(tmp_path):
     assert os.stat(folder / "roundup-3v1.zip").st_size > 0
 
 
+def test_a_trained_agent_continues_with_the_replay_buffer_saved_beside_it(tmp_path, capsys):
+    quick = [*QUICK[:-4], "--eval-freq", "0", "--save-freq", "600"]
+    main(["train", "maddpg", "-n", "1200", "-f", str(tmp_path), "--seed", "3", *quick])
+    first = tmp_path / "maddpg" / "roundup-3v1_1"
+    latest = yaml.safe_load((first / "checkpoints" / "latest.yml").read_text())
+    checkpoint = first / "checkpoints" / latest["model"]
+    main(["train", "maddpg", "-n", "600", "-f", str(tmp_path), "-i", str(checkpoint), *quick])
+    out = capsys.readouterr().out
+    assert f"with its replay buffer {first / 'checkpoints' / latest['replay_buffer']}" in out
+    second = MADDPG.load(tmp_path / "maddpg" / "roundup-3v1_2" / "roundup-3v1.zip")
+    assert second.num_timesteps == latest["timesteps"] + 600
+    # The final model has no buffer beside it: the continued run says its buffer starts empty.
+    main(["train", "maddpg", "-n", "600", "-f", str(tmp_path), "-i", str(first / "roundup-3v1.zip"), *quick])
+    assert "with an empty replay buffer" in capsys.readouterr().out
+
+
 def test_evaluate_enjoy_compare_and_plot_a_trained_run(tmp_path, capsys):
     main(["train", "maddpg", "-n", "1200", "-f", str(tmp_path), "--verbose", "0", *QUICK])
     capsys.readouterr()
@@ -278,6 +294,29 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     mean, low, high = mean_interval([0.2, 0.4, 0.9, 0.5])
     assert low < mean < high and mean == pytest.approx(0.5)
     assert mean_interval([0.3]) == (0.3, 0.3, 0.3)
+
+
+def test_compare_trains_a_curriculum_with_a_rehearsal_in_three_stages_then_reuses_them(tmp_path, monkeypatch):
+    from sb3_roundup.zoo.compare import compare
+    from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum
+
+    rehearsal = {"arena_size": 2000.0}
+    monkeypatch.setitem(
+        CURRICULA, "rehearsed", Curriculum("gcmsa", "roundup-4v1", 0.25, 0, rehearsal=rehearsal, rehearsal_share=0.25)
+    )
+    # 4 episodes of roundup-3v1: one on roundup-4v1, one on roundup-3v1 in a 2 km arena, two on roundup-3v1.
+    kwargs = dict(seeds=1, n_timesteps=2400, log_folder=tmp_path, n_episodes=2, eval_freq=600, verbose=0)
+    _, results = compare(["rehearsed"], "roundup-3v1", **kwargs)
+    stage_one = tmp_path / "gcmsa" / "roundup-4v1_1"
+    stage_two, stage_three = tmp_path / "gcmsa" / "roundup-3v1_1", tmp_path / "gcmsa" / "roundup-3v1_2"
+    two = yaml.safe_load((stage_two / "roundup-3v1" / "args.yml").read_text())
+    three = yaml.safe_load((stage_three / "roundup-3v1" / "args.yml").read_text())
+    assert two["env_kwargs"] == rehearsal and two["init_actor"] == str(stage_one / "roundup-4v1.zip")
+    assert three["env_kwargs"] == {} and three["trained_agent"] == str(stage_two / "checkpoints" / "rl_model_600_steps.zip")
+    assert results[0].runs == [str(stage_three)]
+    assert load_for_scenario("gcmsa", stage_three / "roundup-3v1.zip", "roundup-3v1").num_timesteps == 600 + 1200
+    _, again = compare(["rehearsed"], "roundup-3v1", **kwargs)
+    assert len(list((tmp_path / "gcmsa").iterdir())) == 3 and again[0].runs == results[0].runs  # reused
 
 
 def test_success_over_training_is_the_area_under_the_curve_over_its_span():

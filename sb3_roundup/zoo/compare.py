@@ -28,6 +28,7 @@ from sb3_roundup.atomic import atomic_file, atomic_path
 from sb3_roundup.env.config import make_config
 from sb3_roundup.evaluation import HELDOUT_SEED, model_policy, random_policy, run_episodes
 from sb3_roundup.zoo.algos import ALGOS, VARIANTS
+from sb3_roundup.zoo.callbacks import read_latest
 from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum, stage_budgets
 from sb3_roundup.zoo.models import load_for_scenario, run_folders
 from sb3_roundup.zoo.train import TrainArgs, run_folder_for, train
@@ -69,9 +70,12 @@ def finished_run(
     n_timesteps: int | None,
     hyperparams: dict[str, Any] | None = None,
     init_actor: Path | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    continued_from: Path | None = None,
 ) -> Path | None:
     """A finished run of the same configuration (algo, env, seed, budget, the same ``-params``
-    overrides, by default none, and the same ``--init-actor``, by default none), to reuse."""
+    overrides, ``--init-actor`` and ``--env-kwargs``, by default none, and by default not a
+    ``--trained-agent`` run, or one that continued a model of the run folder ``continued_from``), to reuse."""
     for run in sorted(run_folders(log_folder, algo, env_id).values()):
         args_file = run / env_id / "args.yml"
         if not ((run / f"{env_id}.zip").exists() or (run / HELDOUT_RECORD).exists()) or not args_file.exists():
@@ -80,8 +84,8 @@ def finished_run(
         same = (
             args["seed"] == seed
             and (args["hyperparams"] or {}) == (hyperparams or {})
-            and not args["env_kwargs"]
-            and not args["trained_agent"]
+            and (args["env_kwargs"] or {}) == (env_kwargs or {})
+            and _inside(args["trained_agent"], continued_from)
             and _same_file(args.get("init_actor"), init_actor)
         )
         if same and (n_timesteps is None or args["n_timesteps"] == n_timesteps):
@@ -93,6 +97,13 @@ def _same_file(given: str | None, wanted: Path | None) -> bool:
     if given is None or wanted is None:
         return given is None and wanted is None
     return Path(given).resolve() == wanted.resolve()
+
+
+def _inside(model: str | None, run: Path | None) -> bool:
+    """Whether ``model`` (a ``--trained-agent`` path) is a model of the run folder ``run`` (both ``None``: yes)."""
+    if model is None or run is None:
+        return model is None and run is None
+    return Path(model).resolve().is_relative_to(run.resolve())
 
 
 def heldout_score(run: Path, algo: str, env_id: str, n_episodes: int) -> tuple[float, float]:
@@ -231,34 +242,32 @@ def _curriculum_run(
     eval_freq: int | None,
     verbose: int,
 ) -> Path:
-    """Stage 2's run folder of ``curriculum`` for ``seed``, training whichever stage is missing."""
-    first_steps, second_steps = stage_budgets(curriculum, env_id, n_timesteps)
-    algo = curriculum.algo
-    stage_two = curriculum.stage_two_hyperparams()
-    first = finished_run(log_folder, algo, curriculum.first_env, seed, first_steps)
-    if first is None:
-        first_args = TrainArgs(
-            algo, curriculum.first_env, first_steps, seed, str(log_folder), eval_freq=max(1, first_steps // 4), verbose=verbose
-        )
-        first = train(first_args)
+    """The last stage's run folder of ``curriculum`` for ``seed``, training whichever stage is missing."""
+    budgets = stage_budgets(curriculum, env_id, n_timesteps)
+    algo, stage_two, rehearsal = curriculum.algo, curriculum.stage_two_hyperparams(), curriculum.rehearsal or {}
+
+    def stage(env: str, steps: int, reused: Path | None, **args: Any) -> Path:
+        if reused is not None:
+            if verbose:
+                print(f"reusing {reused} ({steps:,} agent-steps on {env})")
+            return reused
+        # Stage 1 is evaluated four times; the preset's stages as asked (default: ten times).
+        frequency = max(1, steps // 4) if env != env_id else eval_freq if eval_freq is not None else max(1, steps // 10)
+        return train(TrainArgs(algo, env, steps, seed, str(log_folder), eval_freq=frequency, verbose=verbose, **args))
+
+    first = stage(curriculum.first_env, budgets[0], finished_run(log_folder, algo, curriculum.first_env, seed, budgets[0]))
     init_actor = first / f"{curriculum.first_env}.zip"
-    second = finished_run(log_folder, algo, env_id, seed, second_steps, stage_two, init_actor)
-    if second is None:
-        second_args = TrainArgs(
-            algo,
-            env_id,
-            second_steps,
-            seed,
-            str(log_folder),
-            hyperparams=stage_two,
-            eval_freq=eval_freq if eval_freq is not None else max(1, second_steps // 10),
-            init_actor=str(init_actor),
-            verbose=verbose,
-        )
-        second = train(second_args)
-    elif verbose:
-        print(f"reusing {first} ({first_steps:,} on {curriculum.first_env}) then {second} ({second_steps:,} on {env_id})")
-    return second
+    found = finished_run(log_folder, algo, env_id, seed, budgets[1], stage_two, init_actor, rehearsal)
+    second = stage(env_id, budgets[1], found, hyperparams=stage_two, init_actor=str(init_actor), env_kwargs=dict(rehearsal))
+    if curriculum.rehearsal is None:
+        return second
+    found = finished_run(log_folder, algo, env_id, seed, budgets[2], continued_from=second)
+    if found is not None:
+        return stage(env_id, budgets[2], found)
+    latest = read_latest(second / "checkpoints")
+    if latest is None:
+        raise ValueError(f"{second} has no checkpoint (checkpoints/latest.yml) for its last stage to continue")
+    return stage(env_id, budgets[2], None, trained_agent=str(second / "checkpoints" / latest["model"]))
 
 
 def success_over_training(curve: dict[str, np.ndarray]) -> float:

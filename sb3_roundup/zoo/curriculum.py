@@ -1,13 +1,17 @@
 """Curricula across presets, as ``compare`` trains them: stage 1 on an easier preset, stage 2 on the
 preset itself with its actor started from stage 1's (``sb3-roundup train --init-actor``) and its
-critic fresh (``critic_warmup``). The two stages together keep the preset's budget in episodes
-(the paper's 2000 episodes of 200 steps), so that a curriculum run is compared with a plain one
-on the same number of episodes; the evaluation is always on the preset itself.
+critic fresh (``critic_warmup``). With a *rehearsal*, stage 2 plays the preset with some of its
+settings eased (``--env-kwargs``, e.g. the 2.5 km arena of the one-target presets), and a stage 3
+continues stage 2's whole model, critic and replay buffer included (``--trained-agent``), on the
+preset itself. The stages together keep the preset's budget in episodes (the paper's 2000
+episodes of 200 steps), so that a curriculum run is compared with a plain one on the same number
+of episodes; the evaluation is always on the preset itself.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from sb3_roundup.env.config import make_config
 from sb3_roundup.zoo.hyperparams import build_experiment
@@ -21,18 +25,30 @@ class Curriculum:
     :param critic_warmup: stage 2's gradient steps that train only the fresh critic under the
         transferred actor.
     :param actor_anchor: stage 2's weight of the distance from the transferred actor's actions in
-        the actor loss (the ``actor_anchor`` hyperparameter; 0 leaves it out)."""
+        the actor loss (the ``actor_anchor`` hyperparameter; 0 leaves it out).
+    :param actor_anchor_steps: the gradient steps over which that weight falls to 0 (0: constant).
+    :param rehearsal: ``RoundupConfig`` overrides of stage 2 (``None``: no rehearsal, stage 2 plays
+        the preset itself and is the last stage).
+    :param rehearsal_share: the share of the preset's episodes that stage 2 plays, with a rehearsal.
+    :param hyperparams: stage 2's other ``-params`` overrides (stage 3, which continues stage 2's
+        model, keeps them)."""
 
     algo: str
     first_env: str
     first_share: float
     critic_warmup: int
     actor_anchor: float = 0.0
+    actor_anchor_steps: int = 0
+    rehearsal: dict[str, Any] | None = None
+    rehearsal_share: float = 0.0
+    hyperparams: dict[str, Any] | None = None
 
-    def stage_two_hyperparams(self) -> dict[str, float]:
+    def stage_two_hyperparams(self) -> dict[str, Any]:
         """The ``-params`` overrides of stage 2."""
-        anchor = {"actor_anchor": self.actor_anchor} if self.actor_anchor > 0 else {}
-        return {"critic_warmup": self.critic_warmup, **anchor}
+        anchor: dict[str, Any] = {"actor_anchor": self.actor_anchor} if self.actor_anchor > 0 else {}
+        if self.actor_anchor > 0 and self.actor_anchor_steps > 0:
+            anchor["actor_anchor_steps"] = self.actor_anchor_steps
+        return {"critic_warmup": self.critic_warmup, **anchor, **(self.hyperparams or {})}
 
 
 CURRICULA: dict[str, Curriculum] = {
@@ -44,10 +60,18 @@ CURRICULA: dict[str, Curriculum] = {
 }
 
 
-def stage_budgets(curriculum: Curriculum, env_id: str, n_timesteps: int | None = None) -> tuple[int, int]:
-    """Agent-steps of stage 1 (on ``first_env``) and stage 2 (on ``env_id``) for a budget of
-    ``n_timesteps`` agent-steps on ``env_id`` (default: its hyperparameter file's), split by episodes."""
-    budget = n_timesteps or build_experiment(curriculum.algo, env_id).n_timesteps
+def stage_budgets(curriculum: Curriculum, env_id: str, n_timesteps: int | None = None) -> tuple[int, ...]:
+    """Agent-steps of each stage, stage 1 (on ``first_env``) first, for a budget of ``n_timesteps``
+    agent-steps on ``env_id`` (default: its hyperparameter file's), split by episodes."""
+    budget = int(n_timesteps or build_experiment(curriculum.algo, env_id).n_timesteps)
     config, first = make_config(env_id), make_config(curriculum.first_env)
-    first_episodes = round(curriculum.first_share * budget / (config.max_steps * config.n_uavs))
-    return first_episodes * first.max_steps * first.n_uavs, int(budget) - first_episodes * config.max_steps * config.n_uavs
+    episode = config.max_steps * config.n_uavs
+    first_episodes = round(curriculum.first_share * budget / episode)
+    stages = [first_episodes * first.max_steps * first.n_uavs]
+    played = first_episodes * episode
+    if curriculum.rehearsal is not None:
+        rehearsal = make_config(env_id, **curriculum.rehearsal)
+        rehearsal_episodes = round(curriculum.rehearsal_share * budget / episode)
+        stages.append(rehearsal_episodes * rehearsal.max_steps * rehearsal.n_uavs)
+        played += rehearsal_episodes * episode
+    return (*stages, budget - played)

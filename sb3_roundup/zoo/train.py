@@ -158,7 +158,13 @@ def _new_model(args: TrainArgs, experiment: Experiment, env: VecEnv) -> BaseAlgo
     cls = algo_class(args.algo)
     if args.trained_agent:
         model = load_model(cls, args.trained_agent, env, args.device)
-        print(f"continuing from {args.trained_agent} ({model.num_timesteps:,} agent-steps)")
+        with_buffer = ""
+        if hasattr(model, "replay_buffer"):  # off-policy
+            buffer = saved_replay_buffer(Path(args.trained_agent))
+            if buffer is not None:
+                model.load_replay_buffer(buffer)
+            with_buffer = f", with its replay buffer {buffer}" if buffer is not None else ", with an empty replay buffer"
+        print(f"continuing from {args.trained_agent} ({model.num_timesteps:,} agent-steps){with_buffer}")
         return model
     model = cls(
         experiment.policy,
@@ -177,6 +183,18 @@ def _new_model(args: TrainArgs, experiment: Experiment, env: VecEnv) -> BaseAlgo
             f"actor_anchor={model.actor_anchor} keeps the actor near the one it started from: it needs --init-actor"
         )
     return model
+
+
+def saved_replay_buffer(model_path: Path) -> Path | None:
+    """The replay buffer saved with the model at ``model_path``, if any: the checkpoint's own
+    (``rl_model_replay_buffer_<steps>_steps.pkl`` beside ``rl_model_<steps>_steps.zip``), or rl-zoo's
+    ``replay_buffer.pkl`` in the model's folder. ``--trained-agent`` loads it, as rl-zoo does, so that
+    the continued run does not begin its updates on a nearly empty buffer."""
+    candidates = [model_path.with_name("replay_buffer.pkl")]
+    if model_path.name.startswith("rl_model_"):
+        steps = model_path.stem.removeprefix("rl_model_")
+        candidates.insert(0, model_path.with_name(f"rl_model_replay_buffer_{steps}.pkl"))
+    return next((path for path in candidates if path.is_file()), None)
 
 
 def resume(run_folder: str | Path, algo: str | None = None, env_id: str | None = None) -> Path:
