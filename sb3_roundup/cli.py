@@ -16,6 +16,9 @@ from sb3_roundup.env.config import SCENARIOS, RoundupConfig, make_config
 from sb3_roundup.env.starts import START_CASES, start_options
 from sb3_roundup.evaluation import HELDOUT_SEED, JointPolicy, random_policy, record_episode, run_episodes
 
+#: The scenario of every command that is given no ``--env``.
+DEFAULT_SCENARIO = "roundup-3v1"
+
 #: Controllers that need no training, by name.
 BUILTIN_CONTROLLERS = ("scripted", "random")
 
@@ -140,8 +143,9 @@ def cmd_train(args: argparse.Namespace) -> None:
     from sb3_roundup.zoo.train import TrainArgs, resume, train
 
     if args.resume:
-        resume(args.resume, algo=args.algo, env_id=args.env)
+        resume(args.resume, algo=args.algo, env_id=args.env)  # --env only if given: the run knows its own
         return
+    args.env = args.env or DEFAULT_SCENARIO
     if args.optimize:
         from sb3_roundup.zoo.tuning import optimize
 
@@ -279,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("enjoy", help="run one episode and render it")
     add_model_choice(p)
-    p.add_argument("--env", default="roundup-3v1", choices=sorted(SCENARIOS), help="scenario")
+    p.add_argument("--env", default=DEFAULT_SCENARIO, choices=sorted(SCENARIOS), help="scenario")
     p.add_argument("--seed", type=int, default=0, help="episode seed")
     p.add_argument(
         "--start", default="anywhere", choices=START_CASES, help="where the targets start (Fig. 4; default the env's draw)"
@@ -293,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("evaluate", help="success rate over many episodes")
     add_model_choice(p)
-    p.add_argument("--env", nargs="+", default=["roundup-3v1"], choices=sorted(SCENARIOS), help="scenario(s)")
+    p.add_argument("--env", nargs="+", default=[DEFAULT_SCENARIO], choices=sorted(SCENARIOS), help="scenario(s)")
     p.add_argument("-n", "--n-episodes", type=int, default=100, help="episodes per scenario (default 100)")
     p.add_argument(
         "--seed",
@@ -315,7 +319,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("train", help="train an algorithm (rl-baselines3-zoo flags); --resume continues a run")
     p.add_argument("algo", choices=sorted(ALGOS), help="algorithm")
-    p.add_argument("--env", default="roundup-3v1", choices=sorted(SCENARIOS), help="scenario")
+    p.add_argument(
+        "--env", choices=sorted(SCENARIOS), help=f"scenario (default {DEFAULT_SCENARIO}; with --resume, the run's own)"
+    )
     p.add_argument("-n", "--n-timesteps", type=int, help="agent-steps to train (default: the hyperparameter file's)")
     p.add_argument("--seed", type=int, default=0, help="seed of the model and of the training arenas")
     p.add_argument("-f", "--log-folder", default="logs", help="runs go to LOG_FOLDER/ALGO/ENV_N (default logs)")
@@ -383,7 +389,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"algorithms {sorted(ALGOS)}, variants {sorted(VARIANTS)}, curricula {sorted(CURRICULA)} "
         "(docs/results.md) and controllers scripted, random",
     )
-    p.add_argument("--env", default="roundup-3v1", choices=sorted(SCENARIOS), help="scenario")
+    p.add_argument("--env", default=DEFAULT_SCENARIO, choices=sorted(SCENARIOS), help="scenario")
     p.add_argument("--seeds", type=int, default=5, help="training seeds 0..SEEDS-1 per algorithm (default 5)")
     p.add_argument("-n", "--n-timesteps", type=int, help="agent-steps per run (default: the hyperparameter file's)")
     p.add_argument("-f", "--log-folder", default="logs", help="runs are reused from / written to this folder")
@@ -393,7 +399,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("export", help="write a trained actor as ONNX, for flying it without torch or SB3")
     add_model_choice(p)
-    p.add_argument("--env", default="roundup-3v1", choices=sorted(SCENARIOS), help="scenario the model was trained on")
+    p.add_argument("--env", default=DEFAULT_SCENARIO, choices=sorted(SCENARIOS), help="scenario the model was trained on")
     p.add_argument("--onnx", required=True, metavar="PATH", help="the ONNX file to write")
     p.add_argument("--opset", type=int, default=17, help="ONNX opset (default 17, at least 13)")
     p.add_argument("--env-kwargs", help="the RoundupConfig overrides the model was trained with, as JSON")

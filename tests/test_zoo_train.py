@@ -193,14 +193,30 @@ def test_a_trained_agent_continues_with_the_replay_buffer_saved_beside_it(tmp_pa
     first = tmp_path / "maddpg" / "roundup-3v1_1"
     latest = yaml.safe_load((first / "checkpoints" / "latest.yml").read_text())
     checkpoint = first / "checkpoints" / latest["model"]
-    main(["train", "maddpg", "-n", "600", "-f", str(tmp_path), "-i", str(checkpoint), *quick])
+    again = [arg for arg in quick if arg != "buffer_size:20000"]  # the continued buffer keeps its size
+    main(["train", "maddpg", "-n", "1200", "-f", str(tmp_path), "-i", str(checkpoint), *again])
     out = capsys.readouterr().out
     assert f"with its replay buffer {first / 'checkpoints' / latest['replay_buffer']}" in out
-    second = MADDPG.load(tmp_path / "maddpg" / "roundup-3v1_2" / "roundup-3v1.zip")
-    assert second.num_timesteps == latest["timesteps"] + 600
-    # The final model has no buffer beside it: the continued run says its buffer starts empty.
-    main(["train", "maddpg", "-n", "600", "-f", str(tmp_path), "-i", str(first / "roundup-3v1.zip"), *quick])
+    continued = tmp_path / "maddpg" / "roundup-3v1_2"
+    assert MADDPG.load(continued / "roundup-3v1.zip").num_timesteps == latest["timesteps"] + 1200
+    # Killed after its first checkpoint, it resumes to the same end: 1200 steps on top of the 1200 it came with.
+    steps = sorted(int(path.stem.split("_")[2]) for path in (continued / "checkpoints").glob("rl_model_*_steps.zip"))
+    halfway = {"model": f"rl_model_{steps[0]}_steps.zip", "replay_buffer": None, "timesteps": steps[0]}
+    assert latest["timesteps"] < steps[0] < latest["timesteps"] + 1200
+    (continued / "checkpoints" / "latest.yml").write_text(yaml.safe_dump(halfway))
+    main(["train", "maddpg", "--resume", str(continued)])
+    assert f"at {steps[0]:,} of {latest['timesteps'] + 1200:,} agent-steps" in capsys.readouterr().out
+    assert MADDPG.load(continued / "roundup-3v1.zip").num_timesteps == latest["timesteps"] + 1200
+    # The final model has no buffer beside it: the continued run says its buffer starts empty. The
+    # -params given are laid over the saved hyperparameters, except those of its networks and buffer.
+    changed = [*QUICK[:2], "--eval-freq", "0", "-params", "n_envs:2", "saturation_penalty:0.5", "learning_rate:1.0e-4"]
+    main(["train", "maddpg", "-n", "600", "-f", str(tmp_path), "-i", str(first / "roundup-3v1.zip"), *changed])
     assert "with an empty replay buffer" in capsys.readouterr().out
+    third = MADDPG.load(tmp_path / "maddpg" / "roundup-3v1_3" / "roundup-3v1.zip")
+    assert third.saturation_penalty == 0.5 and third.learning_rate == 1e-4
+    with pytest.raises(SystemExit, match="2"):
+        main(["train", "maddpg", "-i", str(first / "roundup-3v1.zip"), "-f", str(tmp_path), "-params", "buffer_size:100"])
+    assert "-params ['buffer_size'] cannot change a --trained-agent model" in capsys.readouterr().err
 
 
 def test_evaluate_enjoy_compare_and_plot_a_trained_run(tmp_path, capsys):

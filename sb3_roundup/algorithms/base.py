@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import copy
 import io
+import math
 import pathlib
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
@@ -37,6 +38,9 @@ from sb3_roundup.algorithms.joint_buffer import JointReplayBuffer, JointReplayBu
 from sb3_roundup.atomic import atomic_file
 from sb3_roundup.env.observation import ObservationLayout
 from sb3_roundup.policies.base import ActorOutput, CentralisedPolicy, CriticOutput
+
+#: An action this close to +-1 counts as saturated (``train/saturated_actions``, ``saturation_penalty``).
+SATURATED = 0.99
 
 SelfCentralised = TypeVar("SelfCentralised", bound="CentralisedOffPolicyAlgorithm")
 
@@ -123,6 +127,7 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         critic_warmup: int = 0,
         actor_anchor: float = 0.0,
         actor_anchor_steps: int = 0,
+        saturation_penalty: float = 0.0,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -141,6 +146,8 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             raise ValueError(f"actor_anchor={actor_anchor!r} is invalid: must be a number >= 0")
         if not isinstance(actor_anchor_steps, int) or actor_anchor_steps < 0:
             raise ValueError(f"actor_anchor_steps={actor_anchor_steps!r} is invalid: must be an integer >= 0")
+        if not saturation_penalty >= 0:
+            raise ValueError(f"saturation_penalty={saturation_penalty!r} is invalid: must be a number >= 0")
         if target_policy_noise < 0 or target_noise_clip < 0:
             raise ValueError(f"target_policy_noise={target_policy_noise}, target_noise_clip={target_noise_clip}: must be >= 0")
         self._env_structure = arena_structure(env) if isinstance(env, VecEnv) else None
@@ -177,6 +184,7 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         self.max_grad_norm = max_grad_norm
         self.critic_warmup = critic_warmup
         self.actor_anchor, self.actor_anchor_steps = actor_anchor, actor_anchor_steps
+        self.saturation_penalty = saturation_penalty
         self.anchor_actor: th.nn.Module | None = None
         if self._env_structure is not None:
             self.n_agents, self.obs_layout = self._env_structure
@@ -363,7 +371,20 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         if own.attention_entropy is not None:
             logs["attention_entropy"].append(own.attention_entropy.item())
         loss = pg_loss + self._extra_actor_loss(data, own, critic_output, logs)
+        if self.saturation_penalty > 0:
+            loss = loss + self._saturation_loss(own, logs)
         return loss if self.anchor_actor is None else loss + self._anchor_loss(data, own, logs)
+
+    def _saturation_loss(self, own: ActorOutput, logs: dict[str, list[float]]) -> th.Tensor:
+        """``saturation_penalty`` times the mean of ``max(0, |u| - atanh(SATURATED))^2`` over the actions'
+        pre-tanh values u: zero wherever |action| <= SATURATED, so it only pulls the actor out of the
+        tanh's flat ends, where the critic's gradient vanishes and a DDPG actor stays stuck."""
+        assert own.preactivation is not None, "the actor must return its pre-tanh values (extras=True)"
+        excess = F.relu(own.preactivation.abs() - math.atanh(SATURATED))
+        penalty = excess.square().mean()
+        logs["saturation_loss"].append(penalty.item())
+        logs["saturated_actions"].append((own.actions.abs() > SATURATED).float().mean().item())
+        return self.saturation_penalty * penalty
 
     def _anchor_loss(self, data: JointReplayBufferSamples, own: ActorOutput, logs: dict[str, list[float]]) -> th.Tensor:
         """``actor_anchor`` (decayed) times the mean squared distance from the starting actor's actions."""

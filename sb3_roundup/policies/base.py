@@ -22,11 +22,13 @@ from sb3_roundup.policies.distributions import Gaussian
 
 class ActorOutput(NamedTuple):
     """Actions ``(..., act_dim)`` in [-1, 1], the local goal cognition q(g | o_i) if the actor has one,
-    and the entropy of its attention if it attends (both only when called with ``extras=True``)."""
+    the entropy of its attention if it attends, and the actions before the final tanh (all three
+    only when called with ``extras=True``)."""
 
     actions: th.Tensor
     cognition: Gaussian | None = None
     attention_entropy: th.Tensor | None = None
+    preactivation: th.Tensor | None = None
 
 
 class CriticOutput(NamedTuple):

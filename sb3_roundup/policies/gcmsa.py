@@ -109,13 +109,14 @@ class GCMSAActor(nn.Module):
         context, weights = self.attention(own.unsqueeze(-2), tokens, mask.unsqueeze(-2))
         features = th.cat([own, context.squeeze(-2)], dim=-1)
         if not self.on_path:
-            actions = self.mip(features)
-            return (
-                ActorOutput(actions, self.cognition(features), attention_entropy(weights)) if extras else ActorOutput(actions)
-            )
-        cognition = self.cognition(features)
-        actions = self.act(own, acting_latent(cognition, self.sampling and self.training))
-        return ActorOutput(actions, cognition, attention_entropy(weights)) if extras else ActorOutput(actions)
+            cognition = self.cognition(features) if extras else None
+            head_input = features
+        else:
+            cognition = self.cognition(features)
+            head_input = th.cat([own, acting_latent(cognition, self.sampling and self.training)], dim=-1)
+        preactivation = self.mip[0](head_input)
+        actions = self.mip[1](preactivation)
+        return ActorOutput(actions, cognition, attention_entropy(weights), preactivation) if extras else ActorOutput(actions)
 
     def act(self, own: th.Tensor, latent: th.Tensor) -> th.Tensor:
         """MIP: the action from the own embedding h_{-g} and a latent goal (``on_path`` only)."""

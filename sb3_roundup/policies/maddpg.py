@@ -21,7 +21,9 @@ class MLPActor(nn.Module):
         self.net = nn.Sequential(mlp(obs_dim, net_arch, action_dim), nn.Tanh())
 
     def forward(self, obs: th.Tensor, extras: bool = True) -> ActorOutput:
-        return ActorOutput(self.net(obs))
+        preactivation = self.net[0](obs)
+        actions = self.net[1](preactivation)
+        return ActorOutput(actions, preactivation=preactivation) if extras else ActorOutput(actions)
 
 
 class AgentCentredCritic(nn.Module):

@@ -65,15 +65,15 @@ def find_model(
 
 
 def load_saved(
-    cls: type[BaseAlgorithm], path: Path, what: str, env: VecEnv | None = None, device: str = "cpu"
+    cls: type[BaseAlgorithm], path: Path, what: str, env: VecEnv | None = None, device: str = "cpu", **overrides: Any
 ) -> BaseAlgorithm:
-    """``cls.load(path, env)``, with one clear error (naming ``what``, e.g. "model") for a missing
-    file or one that is not a ``cls`` model; with an env, a ``ValueError`` (the env does not fit the
-    model, which the load says itself) passes as it is."""
+    """``cls.load(path, env, **overrides)``, with one clear error (naming ``what``, e.g. "model") for a
+    missing file or one that is not a ``cls`` model; with an env, a ``ValueError`` (the env does not
+    fit the model, which the load says itself) passes as it is."""
     if not path.exists():
         raise ValueError(f"{what} {path} does not exist")
     try:
-        return cls.load(path, env=env, device=device)
+        return cls.load(path, env=env, device=device, **overrides)
     except ValueError as err:
         if env is not None:
             raise

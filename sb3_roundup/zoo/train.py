@@ -157,7 +157,7 @@ def _new_model(args: TrainArgs, experiment: Experiment, env: VecEnv) -> BaseAlgo
     saved actor (``--init-actor``)."""
     cls = algo_class(args.algo)
     if args.trained_agent:
-        model = load_model(cls, args.trained_agent, env, args.device)
+        model = load_model(cls, args.trained_agent, env, args.device, **_continued_overrides(args, experiment))
         with_buffer = ""
         if hasattr(model, "replay_buffer"):  # off-policy
             buffer = saved_replay_buffer(Path(args.trained_agent))
@@ -183,6 +183,20 @@ def _new_model(args: TrainArgs, experiment: Experiment, env: VecEnv) -> BaseAlgo
             f"actor_anchor={model.actor_anchor} keeps the actor near the one it started from: it needs --init-actor"
         )
     return model
+
+
+def _continued_overrides(args: TrainArgs, experiment: Experiment) -> dict[str, Any]:
+    """The ``-params`` given with ``--trained-agent``, as ``load`` takes them (rl-zoo passes its
+    hyperparameters to ``load`` too), so that a continued run can change e.g. its learning rate."""
+    given = {"action_noise" if key in ("noise_type", "noise_std") else key for key in args.hyperparams}
+    given -= {"n_envs", "n_timesteps", "env_kwargs"}  # the run's own, not the model's
+    fixed = sorted(given & {"policy", "policy_kwargs", "buffer_size"})
+    if fixed:
+        raise ValueError(
+            f"-params {fixed} cannot change a --trained-agent model: its networks and replay buffer continue "
+            "as they were saved; the other hyperparameters can"
+        )
+    return {key: experiment.algo_kwargs[key] for key in sorted(given) if key in experiment.algo_kwargs}
 
 
 def saved_replay_buffer(model_path: Path) -> Path | None:
@@ -223,15 +237,25 @@ def resume(run_folder: str | Path, algo: str | None = None, env_id: str | None =
     model = load_model(algo_class(args.algo), folder / "checkpoints" / latest["model"], env, args.device)
     if latest.get("replay_buffer"):
         model.load_replay_buffer(folder / "checkpoints" / latest["replay_buffer"])
-    remaining = experiment.n_timesteps - model.num_timesteps
-    print(f"resuming {folder} at {model.num_timesteps:,} of {experiment.n_timesteps:,} agent-steps")
+    # A --trained-agent run trains n_timesteps on top of the steps its model came with.
+    target = run_start(folder / args.env / "sessions.yml") + experiment.n_timesteps
+    remaining = target - model.num_timesteps
+    print(f"resuming {folder} at {model.num_timesteps:,} of {target:,} agent-steps")
     _learn(model, experiment, args, folder, session, remaining=remaining, reset=False, resumed_at=latest["timesteps"])
     return folder
 
 
-def load_model(cls: type[BaseAlgorithm], path: str | Path, env: VecEnv, device: str) -> BaseAlgorithm:
-    """``cls.load`` with a clear error for a missing or unreadable checkpoint."""
-    return load_saved(cls, Path(path), "checkpoint", env, device)
+def run_start(sessions_file: Path) -> int:
+    """The agent-steps a run's model had when the run began (``sessions.yml``'s first session): 0, or
+    the steps of the model a ``--trained-agent`` run continued."""
+    sessions = yaml.safe_load(sessions_file.read_text()) if sessions_file.exists() else None
+    return int(sessions[0]["steps_from"]) if sessions else 0
+
+
+def load_model(cls: type[BaseAlgorithm], path: str | Path, env: VecEnv, device: str, **overrides: Any) -> BaseAlgorithm:
+    """``cls.load`` (with ``overrides`` laid over the saved hyperparameters) with a clear error for a
+    missing or unreadable checkpoint."""
+    return load_saved(cls, Path(path), "checkpoint", env, device, **overrides)
 
 
 def machine_description() -> str:
