@@ -193,6 +193,14 @@ def test_compare_reuses_a_rehearsal_and_its_continuation_only_with_the_same_sett
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 600_000, env_kwargs={"arena_size": 3000.0}) is None
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 600_000) is None
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_200_000, continued_from=rehearsal) == continued
+    # Interrupted (a Ctrl-C writes the model too), it is not reused until it has trained its steps.
+    sessions = continued / "roundup-6v2" / "sessions.yml"
+    sessions.write_text(yaml.safe_dump([{"steps_from": 600_000, "steps_to": 974_496}]))
+    assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_200_000, continued_from=rehearsal) is None
+    sessions.write_text(
+        yaml.safe_dump([{"steps_from": 600_000, "steps_to": 974_496}, {"steps_from": 974_496, "steps_to": 1_800_000}])
+    )
+    assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_200_000, continued_from=rehearsal) == continued
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_200_000, continued_from=plain) is None
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_200_000) == plain
 

@@ -52,8 +52,8 @@ class MADDPG(CentralisedOffPolicyAlgorithm):
         falls linearly to 0 (0: it stays constant).
     :param saturation_penalty: weight of a penalty on the actor's pre-tanh outputs beyond atanh(0.99),
         added to the actor loss: it is zero while every action stays inside [-0.99, 0.99] and pulls
-        an actor back out of the tanh's flat ends, where the policy gradient vanishes (a fine-tuned
-        actor that collapsed had 54% of its actions there). 0 (the default) adds nothing;
+        an actor back out of the tanh's flat ends, where the policy gradient vanishes (it did not stop
+        the fine-tuning collapse of docs/results.md, "roundup-6v2"). 0 (the default) adds nothing;
         with it, ``train/saturated_actions`` logs the share of actions beyond 0.99.
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: tensorboard log folder.

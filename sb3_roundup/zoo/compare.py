@@ -81,6 +81,8 @@ def finished_run(
         if not ((run / f"{env_id}.zip").exists() or (run / HELDOUT_RECORD).exists()) or not args_file.exists():
             continue
         args = yaml.safe_load(args_file.read_text())
+        if not (run / HELDOUT_RECORD).exists() and _stopped_early(run / env_id / "sessions.yml", args["n_timesteps"]):
+            continue  # a Ctrl-C also writes the model: resume it (train --resume) rather than reuse it
         same = (
             args["seed"] == seed
             and (args["hyperparams"] or {}) == (hyperparams or {})
@@ -91,6 +93,13 @@ def finished_run(
         if same and (n_timesteps is None or args["n_timesteps"] == n_timesteps):
             return run
     return None
+
+
+def _stopped_early(sessions_file: Path, n_timesteps: int) -> bool:
+    """Whether ``sessions.yml`` says the run stopped before training its ``n_timesteps`` (on top of
+    the steps its model began with); a run from before the file existed counts as finished."""
+    sessions = yaml.safe_load(sessions_file.read_text()) if sessions_file.exists() else None
+    return bool(sessions) and sessions[-1]["steps_to"] < sessions[0]["steps_from"] + n_timesteps
 
 
 def _same_file(given: str | None, wanted: Path | None) -> bool:

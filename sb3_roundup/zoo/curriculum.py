@@ -57,6 +57,13 @@ CURRICULA: dict[str, Curriculum] = {
     # roundup-6v2. Without the anchor the fine-tuned actor collapses once it trains; with it (5.0)
     # it holds what it brought (docs/results.md, "roundup-6v2").
     "gcmsa-curriculum": Curriculum("gcmsa", "roundup-4v1", 0.25, 6000, actor_anchor=5.0),
+    # 500 episodes on roundup-4v1, 500 on the preset in roundup-4v1's 2.5 km arena with the actor
+    # anchored (0.3, constant; a fading anchor let the actor collapse as it faded), then 1000 on
+    # the preset, continuing that whole model, critic and anchor included: the one recipe so far
+    # whose last stage improves on roundup-6v2 (docs/results.md, "roundup-6v2").
+    "gcmsa-rehearsal": Curriculum(
+        "gcmsa", "roundup-4v1", 0.25, 3000, actor_anchor=0.3, rehearsal={"arena_size": 2500.0}, rehearsal_share=0.25
+    ),
 }
 
 
