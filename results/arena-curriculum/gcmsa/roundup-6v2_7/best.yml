@@ -1,2 +1,2 @@
-success_rate: 0.82
-timesteps: 100032
+success_rate: 0.86
+timesteps: 500160
