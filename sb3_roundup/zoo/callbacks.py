@@ -160,7 +160,9 @@ class ResumableCheckpoint(BaseCallback):
 
     def save(self) -> dict[str, Any]:
         """Write a checkpoint at the current step and return what ``latest.yml`` now says."""
-        self.last_save = steps = self.num_timesteps
+        # The model's count, not the callback's copy: after a Ctrl-C between a step and its callbacks
+        # the copy lags, and the checkpoint would be named for a step the model has gone past.
+        self.last_save = steps = self.model.num_timesteps
         previous = read_latest(self.folder)
         entry: dict[str, Any] = {"timesteps": int(steps), "model": f"rl_model_{steps}_steps.zip", "replay_buffer": None}
         save_model(self.model, self.folder / entry["model"])
