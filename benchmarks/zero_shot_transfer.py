@@ -64,6 +64,16 @@ def found(known_at: np.ndarray) -> str:
     return " / ".join(cells)
 
 
+def row(env_id: str, overrides: dict, label: str, config, policy, episodes: int) -> str:
+    """One table row: ``policy`` playing ``episodes`` episodes of ``config``."""
+    caught, first, known_at = catches(config, policy, episodes)
+    shares = np.bincount(caught, minlength=config.n_targets + 1) / episodes
+    return (
+        f"| {env_id} | {json.dumps(overrides)} | {label} | "
+        f"{' / '.join(f'{s:.2f}' for s in shares)} | {shares[-1]:.2f} | {first:.0f} | {found(known_at)} |"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("source", help="a saved GCMSA model (.zip) whose actor is carried over")
@@ -89,20 +99,10 @@ def main() -> None:
         for overrides in map(json.loads, args.env_kwargs):
             for observe in (False, True):
                 config = make_config(env_id, **overrides, observe_caught_targets=observe)
-                caught, first, known_at = catches(config, model_policy(model), args.episodes)
-                shares = np.bincount(caught, minlength=config.n_targets + 1) / args.episodes
-                print(
-                    f"| {env_id} | {json.dumps(overrides)} | {'shown' if observe else 'hidden'} | "
-                    f"{' / '.join(f'{s:.2f}' for s in shares)} | {shares[-1]:.2f} | {first:.0f} | {found(known_at)} |"
-                )
+                print(row(env_id, overrides, "shown" if observe else "hidden", config, model_policy(model), args.episodes))
             if args.scripted:
                 config = make_config(env_id, **overrides)
-                caught, first, known_at = catches(config, ScriptedController(config), args.episodes)
-                shares = np.bincount(caught, minlength=config.n_targets + 1) / args.episodes
-                print(
-                    f"| {env_id} | {json.dumps(overrides)} | scripted controller | "
-                    f"{' / '.join(f'{s:.2f}' for s in shares)} | {shares[-1]:.2f} | {first:.0f} | {found(known_at)} |"
-                )
+                print(row(env_id, overrides, "scripted controller", config, ScriptedController(config), args.episodes))
 
 
 if __name__ == "__main__":

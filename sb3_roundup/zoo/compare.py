@@ -31,7 +31,7 @@ from sb3_roundup.zoo.algos import ALGOS, VARIANTS
 from sb3_roundup.zoo.callbacks import read_latest
 from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum, stage_budgets
 from sb3_roundup.zoo.models import load_for_scenario, run_folders
-from sb3_roundup.zoo.train import TrainArgs, run_folder_for, train
+from sb3_roundup.zoo.train import TrainArgs, read_sessions, run_folder_for, train
 
 #: A run's held-out score, kept in its folder (:func:`heldout_score`).
 HELDOUT_RECORD = "heldout.json"
@@ -98,7 +98,7 @@ def finished_run(
 def _stopped_early(sessions_file: Path, n_timesteps: int) -> bool:
     """Whether ``sessions.yml`` says the run stopped before training its ``n_timesteps`` (on top of
     the steps its model began with); a run from before the file existed counts as finished."""
-    sessions = yaml.safe_load(sessions_file.read_text()) if sessions_file.exists() else None
+    sessions = read_sessions(sessions_file)
     return bool(sessions) and sessions[-1]["steps_to"] < sessions[0]["steps_from"] + n_timesteps
 
 

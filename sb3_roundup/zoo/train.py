@@ -245,10 +245,15 @@ def resume(run_folder: str | Path, algo: str | None = None, env_id: str | None =
     return folder
 
 
+def read_sessions(sessions_file: Path) -> list[dict[str, Any]]:
+    """The entries of a run's ``sessions.yml`` (none for a run from before the file existed)."""
+    return (yaml.safe_load(sessions_file.read_text()) if sessions_file.exists() else None) or []
+
+
 def run_start(sessions_file: Path) -> int:
     """The agent-steps a run's model had when the run began (``sessions.yml``'s first session): 0, or
     the steps of the model a ``--trained-agent`` run continued."""
-    sessions = yaml.safe_load(sessions_file.read_text()) if sessions_file.exists() else None
+    sessions = read_sessions(sessions_file)
     return int(sessions[0]["steps_from"]) if sessions else 0
 
 
@@ -275,7 +280,7 @@ class SessionRecord:
     the step this one starts from were undone by resuming from an earlier checkpoint and are dropped."""
 
     def __init__(self, path: Path, steps_from: int, args: TrainArgs) -> None:
-        sessions = yaml.safe_load(path.read_text()) if path.exists() else []
+        sessions = read_sessions(path)
         self.earlier = [entry for entry in sessions if entry["steps_from"] < steps_from]
         self.path, self.steps_from, self.args, self.start = path, int(steps_from), args, time.perf_counter()
 
