@@ -3,6 +3,7 @@
 import math
 from collections import defaultdict
 
+import numpy as np
 import pytest
 import torch as th
 
@@ -115,3 +116,32 @@ def test_the_saturation_penalty_acts_only_beyond_the_tanhs_flat_ends(algo):
     assert model._saturation_loss(model.actor(data.observations), logs).item() == 0.0
     with pytest.raises(ValueError, match=r"saturation_penalty=-1.0 is invalid: must be a number >= 0"):
         algo("MlpPolicy", env, saturation_penalty=-1.0)
+
+
+@pytest.mark.parametrize("algo", [GCMSA, MADDPG])
+def test_n_step_targets_bootstrap_with_the_buffers_discounts(algo, tmp_path):
+    env = make_vec_env("roundup-3v1", n_envs=2, seed=0, max_steps=20)
+    model = algo("MlpPolicy", env, seed=0, learning_starts=50, batch_size=16, gamma=0.9, n_steps=3)
+    assert (model.replay_buffer.n_steps, model.replay_buffer.gamma) == (3, 0.9)
+    model.learn(120)
+    data = model.replay_buffer.sample(16)
+    assert data.discounts is not None  # gamma ** k for the k steps summed
+    assert np.isclose(data.discounts.numpy()[..., None], [0.9, 0.81, 0.729]).any(axis=-1).all()
+
+    def target(discounts):
+        th.manual_seed(0)  # the same target-policy noise each time
+        return model._td_target(data._replace(discounts=discounts))
+
+    bootstrap = target(data.discounts) - data.rewards  # (1 - done) * gamma^k * min Q'
+    assert th.allclose(target(2 * data.discounts) - data.rewards, 2 * bootstrap, atol=1e-5)
+    assert th.equal(target(th.zeros_like(data.discounts)), data.rewards)
+
+    # Saved and loaded with it; a load may change it, and a loaded buffer then sums the new count.
+    model.save(tmp_path / "model.zip")
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    assert algo.load(tmp_path / "model.zip", env=env).replay_buffer.n_steps == 3
+    one_step = algo.load(tmp_path / "model.zip", env=env, n_steps=1)
+    one_step.load_replay_buffer(tmp_path / "buffer.pkl")
+    assert one_step.replay_buffer.n_steps == 1 and one_step.replay_buffer.sample(4).discounts is None
+    with pytest.raises(ValueError, match=r"n_steps=0 is invalid: must be an integer >= 1"):
+        algo("MlpPolicy", env, n_steps=0)

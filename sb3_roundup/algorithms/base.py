@@ -5,7 +5,7 @@ samples whole arenas with :class:`JointReplayBuffer`, and trains a parameter-sha
 actor against a per-agent centralised critic:
 
 * critic: TD loss (Eq. 4 / 27) against ``r_i + gamma (1 - d) min_j Q'_j(o', mu'(o'))``, with
-  optional target-policy smoothing and twin Q heads;
+  optional target-policy smoothing, twin Q heads and n-step returns;
 * actor: the MADDPG policy gradient (Eq. 5 / 31): for each agent i, Q_i with a_i replaced by
   mu(o_i) and the other agents' actions as stored;
 * Polyak-averaged target networks, gradient clipping, delayed actor updates.
@@ -19,6 +19,7 @@ import copy
 import io
 import math
 import pathlib
+import warnings
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -128,6 +129,7 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         actor_anchor: float = 0.0,
         actor_anchor_steps: int = 0,
         saturation_penalty: float = 0.0,
+        n_steps: int = 1,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -148,6 +150,8 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             raise ValueError(f"actor_anchor_steps={actor_anchor_steps!r} is invalid: must be an integer >= 0")
         if not saturation_penalty >= 0:
             raise ValueError(f"saturation_penalty={saturation_penalty!r} is invalid: must be a number >= 0")
+        if not isinstance(n_steps, int) or isinstance(n_steps, bool) or n_steps < 1:
+            raise ValueError(f"n_steps={n_steps!r} is invalid: must be an integer >= 1")
         if target_policy_noise < 0 or target_noise_clip < 0:
             raise ValueError(f"target_policy_noise={target_policy_noise}, target_noise_clip={target_noise_clip}: must be >= 0")
         self._env_structure = arena_structure(env) if isinstance(env, VecEnv) else None
@@ -185,6 +189,7 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         self.critic_warmup = critic_warmup
         self.actor_anchor, self.actor_anchor_steps = actor_anchor, actor_anchor_steps
         self.saturation_penalty = saturation_penalty
+        self.n_steps = n_steps  # after SB3's __init__, which sets its own (1: its n-step buffer is not ours)
         self.anchor_actor: th.nn.Module | None = None
         if self._env_structure is not None:
             self.n_agents, self.obs_layout = self._env_structure
@@ -197,9 +202,15 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         if self.action_noise is None and self.exploration_noise > 0:
             shape = self.action_space.shape
             self.action_noise = NormalActionNoise(np.zeros(shape), self.exploration_noise * np.ones(shape))
-        self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": self.n_agents}
+        # Rebuilt from the model's own settings: a loaded model may have changed n_steps or gamma.
+        kept = {k: v for k, v in self.replay_buffer_kwargs.items() if k not in ("n_agents", "n_steps", "gamma")}
+        n_step = {"n_steps": self.n_steps, "gamma": self.gamma} if self.n_steps > 1 else {}
+        self.replay_buffer_kwargs = {**kept, "n_agents": self.n_agents, **n_step}
         self.policy_kwargs = {**self.policy_kwargs, "n_agents": self.n_agents, "obs_layout": self.obs_layout}
-        super()._setup_model()
+        with warnings.catch_warnings():
+            # SB3 warns that it sets up no n-step buffer for a custom buffer class: ours does it itself.
+            warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored")
+            super()._setup_model()
         self._create_aliases()
         if self.actor_anchor > 0:
             # A frozen copy of the actor the run starts from (``--init-actor`` loads into it too).
@@ -295,6 +306,12 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         with atomic_file(path, "pkl") as file:
             super().save_replay_buffer(file)
 
+    def load_replay_buffer(self, path: str | pathlib.Path | io.BufferedIOBase, truncate_last_traj: bool = True) -> None:
+        """SB3's ``load_replay_buffer``; the buffer then sums the model's ``n_steps`` with its ``gamma``,
+        whatever it summed when it was saved (a ``--trained-agent`` run may change either)."""
+        super().load_replay_buffer(path, truncate_last_traj)
+        self.replay_buffer.n_steps, self.replay_buffer.gamma = self.n_steps, self.gamma  # type: ignore[union-attr]
+
     def _excluded_save_params(self) -> list[str]:
         excluded = ["actor", "critic", "actor_target", "critic_target", "anchor_actor", "_env_structure"]
         return [*super()._excluded_save_params(), *excluded]
@@ -338,7 +355,8 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         net.optimizer.step()
 
     def _td_target(self, data: JointReplayBufferSamples) -> th.Tensor:
-        """``r + gamma (1 - done) min_j Q'_j(o', mu'(o') + clipped noise)``, ``(B, N, 1)`` (Eq. 4 / 27)."""
+        """``r + gamma (1 - done) min_j Q'_j(o', mu'(o') + clipped noise)``, ``(B, N, 1)`` (Eq. 4 / 27);
+        with n-step returns, r is the sum over the steps and gamma is ``gamma ** steps summed``."""
         with th.no_grad():
             next_actions = self.actor_target(data.next_observations, extras=False).actions
             if self.target_policy_noise > 0:
@@ -347,7 +365,8 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             next_q = (
                 th.stack(self.critic_target(data.next_observations, next_actions, extras=False).q_values).min(dim=0).values
             )
-            return data.rewards + (1 - data.dones) * self.gamma * next_q
+            discount = self.gamma if data.discounts is None else data.discounts
+            return data.rewards + (1 - data.dones) * discount * next_q
 
     def _critic_loss(self, data: JointReplayBufferSamples, logs: dict[str, list[float]]) -> tuple[th.Tensor, CriticOutput]:
         """The critic's loss on a batch, and its output (which the actor loss may reuse, detached)."""

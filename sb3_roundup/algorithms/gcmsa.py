@@ -52,7 +52,7 @@ class GCMSA(CentralisedOffPolicyAlgorithm):
         ``learning_rate`` (Table 2: 0.001), ``buffer_size``, ``learning_starts``, ``batch_size``,
         ``tau``, ``gamma`` (Table 2: 0.95), ``train_freq``, ``gradient_steps``, ``action_noise``,
         ``exploration_noise``, ``policy_delay``, ``target_policy_noise``, ``target_noise_clip``,
-        ``max_grad_norm``, ``critic_warmup``, ``actor_anchor``, ``actor_anchor_steps``, ``saturation_penalty``,
+        ``max_grad_norm``, ``critic_warmup``, ``actor_anchor``, ``actor_anchor_steps``, ``saturation_penalty``, ``n_steps``,
         ``stats_window_size``, ``tensorboard_log``, ``policy_kwargs``, ``verbose``, ``seed``, ``device``.
         ``policy_kwargs`` takes ``n_critics`` (1 and ``target_policy_noise=0`` give the paper's
         MADDPG-style critic), ``embed_dim``, ``n_heads``, ``net_arch``,

@@ -4,6 +4,12 @@ SB3's ``ReplayBuffer`` stores ``(buffer_size // n_envs, n_envs, ...)`` and draws
 independently for every sample, which would pair agent i of one arena and time with agent k of
 another. This subclass draws (time, arena) pairs and gathers the arena's N slots together
 (``k * N + i``, the order of both VecEnv views), so every sample is one joint transition.
+
+With ``n_steps > 1`` each sample carries the n-step return, as SB3's ``NStepReplayBuffer`` computes
+it: the discounted rewards of up to ``n_steps`` steps of the same slot, cut after the first step
+that ends the episode (terminated or truncated) and before the rows not yet overwritten, the
+observation and done flag of the last of those steps, and the discount ``gamma ** k`` that the
+target's bootstrap takes for ``k`` steps summed.
 """
 
 from __future__ import annotations
@@ -23,13 +29,16 @@ _STORAGE = ("observations", "next_observations", "actions", "rewards", "dones", 
 class JointReplayBufferSamples(NamedTuple):
     """A batch of joint transitions: observations ``(B, N, obs_dim)``, actions ``(B, N, act_dim)``,
     next observations ``(B, N, obs_dim)``, dones ``(B, N, 1)`` (0 where the episode was cut by the
-    time limit, so the target bootstraps) and rewards ``(B, N, 1)``."""
+    time limit, so the target bootstraps) and rewards ``(B, N, 1)``; with n-step returns, the
+    bootstrap's discount ``(B, N, 1)`` (``None``: one step, the algorithm's gamma), as SB3's
+    ``ReplayBufferSamples.discounts``."""
 
     observations: th.Tensor
     actions: th.Tensor
     next_observations: th.Tensor
     dones: th.Tensor
     rewards: th.Tensor
+    discounts: th.Tensor | None = None
 
 
 class JointReplayBuffer(ReplayBuffer):
@@ -43,6 +52,8 @@ class JointReplayBuffer(ReplayBuffer):
     :param n_agents: N, agents per arena.
     :param optimize_memory_usage: not supported (every transition keeps its next observation).
     :param handle_timeout_termination: treat ``TimeLimit.truncated`` ends as not done (bootstrap).
+    :param n_steps: steps summed in each sample's return (1: the one-step transition).
+    :param gamma: the discount of those sums (used only with ``n_steps > 1``).
     """
 
     def __init__(
@@ -55,7 +66,11 @@ class JointReplayBuffer(ReplayBuffer):
         n_agents: int = 1,
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = True,
+        n_steps: int = 1,
+        gamma: float = 0.99,
     ) -> None:
+        if not isinstance(n_steps, int) or n_steps < 1:
+            raise ValueError(f"n_steps={n_steps!r} is invalid: must be an integer >= 1")
         if optimize_memory_usage:
             raise ValueError("JointReplayBuffer does not support optimize_memory_usage=True")
         if n_agents < 1 or n_envs % n_agents:
@@ -63,6 +78,7 @@ class JointReplayBuffer(ReplayBuffer):
         super().__init__(buffer_size, observation_space, action_space, device, n_envs, False, handle_timeout_termination)
         self.n_agents = n_agents
         self.n_arenas = n_envs // n_agents
+        self.n_steps, self.gamma = n_steps, gamma
 
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> JointReplayBufferSamples:  # type: ignore[override]
         """``batch_size`` joint transitions, (time, arena) drawn uniformly."""
@@ -76,15 +92,39 @@ class JointReplayBuffer(ReplayBuffer):
         arenas = np.random.randint(0, self.n_arenas, size=len(batch_inds))
         slots = arenas[:, None] * self.n_agents + np.arange(self.n_agents)  # (B, N)
         times = batch_inds[:, None]
-        dones = self.dones[times, slots] * (1 - self.timeouts[times, slots])
+        if getattr(self, "n_steps", 1) == 1:  # (buffers pickled before n-step returns have no n_steps)
+            last, rewards, discounts = times, self._normalize_reward(self.rewards[times, slots], env), None
+        else:
+            last, rewards, discounts = self._n_step_returns(times, slots, env)
+        dones = self.dones[last, slots] * (1 - self.timeouts[last, slots])
         data = (
             self._normalize_obs(self.observations[times, slots], env),
             self.actions[times, slots],
-            self._normalize_obs(self.next_observations[times, slots], env),
+            self._normalize_obs(self.next_observations[last, slots], env),
             dones[..., None],
-            self._normalize_reward(self.rewards[times, slots], env)[..., None],
+            rewards[..., None],
         )
+        if discounts is not None:
+            data = (*data, discounts[..., None])
         return JointReplayBufferSamples(*(self.to_torch(x).float() for x in data))
+
+    def _n_step_returns(
+        self, times: np.ndarray, slots: np.ndarray, env: VecNormalize | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For samples at rows ``times`` ``(B, 1)`` of ``slots`` ``(B, N)``: the row of each one's last
+        step ``(B, N)``, its discounted reward sum over up to ``n_steps`` steps ``(B, N)`` and the
+        bootstrap's discount ``gamma ** steps summed`` ``(B, N)``."""
+        steps = np.arange(self.n_steps)
+        rows = (times[..., None] + steps) % self.buffer_size  # (B, 1, n)
+        ended = np.logical_or(self.dones[rows, slots[..., None]], self.timeouts[rows, slots[..., None]])  # (B, N, n)
+        # The newest row is the last one to sum: the rows after it are older data, or empty.
+        ended |= rows == (self.pos - 1) % self.buffer_size
+        ended[..., -1] = True
+        count = ended.argmax(axis=-1) + 1  # steps summed: up to and including the first end
+        summed = steps < count[..., None]
+        rewards = self._normalize_reward(self.rewards[rows, slots[..., None]], env)
+        returns = (rewards * self.gamma**steps * summed).sum(axis=-1)
+        return (times + count - 1) % self.buffer_size, returns, self.gamma**count
 
     def __getstate__(self) -> dict:
         """Pickle (``save_replay_buffer``) only the rows written so far while the buffer has not

@@ -55,6 +55,9 @@ class MADDPG(CentralisedOffPolicyAlgorithm):
         an actor back out of the tanh's flat ends, where the policy gradient vanishes (it did not stop
         the fine-tuning collapse of docs/results.md, "roundup-6v2"). 0 (the default) adds nothing;
         with it, ``train/saturated_actions`` logs the share of actions beyond 0.99.
+    :param n_steps: steps of reward summed in each TD target (n-step returns, as SB3's ``n_steps``
+        for TD3 and SAC), bootstrapping with ``gamma ** n`` from the n-th next observation, or
+        sooner where the episode ends. 1 (the default) is the one-step target.
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: tensorboard log folder.
     :param policy_kwargs: extra policy arguments (``net_arch``, ``n_critics``, ...).
