@@ -176,6 +176,17 @@ def test_a_rehearsal_adds_a_stage_in_the_same_budget_of_episodes():
     }
 
 
+def test_shared_hyperparams_reach_every_stage_under_stage_twos_own():
+    ablation = CURRICULA["gcmsa-rehearsal-no-consistency"]
+    off = {"alpha": 0.0, "lambda_scd": 0.0, "beta": 0.0}
+    assert ablation.stage_one_hyperparams() == off
+    assert ablation.stage_two_hyperparams() == off | {"critic_warmup": 3000, "actor_anchor": 0.3}
+    assert stage_budgets(ablation, "roundup-6v2") == stage_budgets(CURRICULA["gcmsa-rehearsal"], "roundup-6v2")
+    assert CURRICULA["gcmsa-rehearsal"].stage_one_hyperparams() == {}  # stage 1 runs of before stay reused
+    overridden = Curriculum("gcmsa", "roundup-4v1", 0.25, 0, hyperparams={"beta": 0.5}, shared_hyperparams={"beta": 0.0})
+    assert overridden.stage_one_hyperparams() == {"beta": 0.0} and overridden.stage_two_hyperparams()["beta"] == 0.5
+
+
 def test_compare_reuses_a_rehearsal_and_its_continuation_only_with_the_same_settings(tmp_path):
     def run(name, n_timesteps, **args):
         folder = tmp_path / "gcmsa" / name

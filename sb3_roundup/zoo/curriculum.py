@@ -31,7 +31,9 @@ class Curriculum:
         the preset itself and is the last stage).
     :param rehearsal_share: the share of the preset's episodes that stage 2 plays, with a rehearsal.
     :param hyperparams: stage 2's other ``-params`` overrides (stage 3, which continues stage 2's
-        model, keeps them)."""
+        model, keeps them).
+    :param shared_hyperparams: ``-params`` overrides of every stage, stage 1 included (e.g. the
+        consistency weights of an ablation); stage 2's own are laid over them."""
 
     algo: str
     first_env: str
@@ -42,13 +44,19 @@ class Curriculum:
     rehearsal: dict[str, Any] | None = None
     rehearsal_share: float = 0.0
     hyperparams: dict[str, Any] | None = None
+    shared_hyperparams: dict[str, Any] | None = None
+
+    def stage_one_hyperparams(self) -> dict[str, Any]:
+        """The ``-params`` overrides of stage 1."""
+        return dict(self.shared_hyperparams or {})
 
     def stage_two_hyperparams(self) -> dict[str, Any]:
         """The ``-params`` overrides of stage 2."""
         anchor: dict[str, Any] = {"actor_anchor": self.actor_anchor} if self.actor_anchor > 0 else {}
         if self.actor_anchor > 0 and self.actor_anchor_steps > 0:
             anchor["actor_anchor_steps"] = self.actor_anchor_steps
-        return {"critic_warmup": self.critic_warmup, **anchor, **(self.hyperparams or {})}
+        shared = self.stage_one_hyperparams()
+        return {**shared, "critic_warmup": self.critic_warmup, **anchor, **(self.hyperparams or {})}
 
 
 CURRICULA: dict[str, Curriculum] = {
@@ -63,6 +71,19 @@ CURRICULA: dict[str, Curriculum] = {
     # whose last stage improves on roundup-6v2 (docs/results.md, "roundup-6v2").
     "gcmsa-rehearsal": Curriculum(
         "gcmsa", "roundup-4v1", 0.25, 3000, actor_anchor=0.3, rehearsal={"arena_size": 2500.0}, rehearsal_share=0.25
+    ),
+    # The same with the consistency terms off in every stage (alpha = lambda = beta = 0): roundup-3v1
+    # actors trained without them carried over to roundup-6v2's 4 km arena twice as well as GCMSA's
+    # (docs/results.md, "Is the goal consistency in the way on two targets?").
+    "gcmsa-rehearsal-no-consistency": Curriculum(
+        "gcmsa",
+        "roundup-4v1",
+        0.25,
+        3000,
+        actor_anchor=0.3,
+        rehearsal={"arena_size": 2500.0},
+        rehearsal_share=0.25,
+        shared_hyperparams={"alpha": 0.0, "lambda_scd": 0.0, "beta": 0.0},
     ),
 }
 

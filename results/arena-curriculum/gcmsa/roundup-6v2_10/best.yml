@@ -1,2 +1,2 @@
-success_rate: 0.18
-timesteps: 600048
+success_rate: 0.2
+timesteps: 1800000

@@ -1,2 +1,2 @@
-success_rate: 0.84
-timesteps: 100032
+success_rate: 0.86
+timesteps: 400128

@@ -1,6 +1,6 @@
 - steps_from: 600000
-  steps_to: 800112
-  wall_seconds: 771.1
+  steps_to: 1800000
+  wall_seconds: 4339.7
   machine: Intel(R) Xeon(R) Processor, 2 cores
   torch_threads: 1
   device: cpu

@@ -1,0 +1,2 @@
+success_rate: 0.24
+timesteps: 840048

@@ -1,0 +1,22 @@
+algo: gcmsa
+env: roundup-6v2
+n_timesteps: 1200000
+seed: 1
+log_folder: results/arena-curriculum
+hyperparams:
+  n_steps: 5
+env_kwargs: {}
+hyperparams_folder: null
+eval_freq: 120000
+eval_episodes: 50
+n_eval_envs: 50
+save_freq: 100000
+save_replay_buffer: true
+trained_agent: results/arena-curriculum/gcmsa/roundup-6v2_4/checkpoints/rl_model_600000_steps.zip
+init_actor: null
+tensorboard_log: null
+progress: false
+device: cpu
+torch_threads: 1
+verbose: 1
+uuid: false

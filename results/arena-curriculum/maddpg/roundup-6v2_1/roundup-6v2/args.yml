@@ -1,0 +1,22 @@
+algo: maddpg
+env: roundup-6v2
+n_timesteps: 1200000
+seed: 0
+log_folder: results/arena-curriculum
+hyperparams: {}
+env_kwargs:
+  arena_size: 2500.0
+hyperparams_folder: null
+eval_freq: 120000
+eval_episodes: 50
+n_eval_envs: 50
+save_freq: 100000
+save_replay_buffer: true
+trained_agent: null
+init_actor: null
+tensorboard_log: null
+progress: false
+device: cpu
+torch_threads: 1
+verbose: 1
+uuid: false
