@@ -1,2 +1,2 @@
-success_rate: 0.1
-timesteps: 600048
+success_rate: 0.18
+timesteps: 960048

@@ -1,0 +1,2 @@
+success_rate: 0.92
+timesteps: 500160

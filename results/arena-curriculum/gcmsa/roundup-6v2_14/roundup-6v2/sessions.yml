@@ -1,0 +1,6 @@
+- steps_from: 0
+  steps_to: 600000
+  wall_seconds: 1906.4
+  machine: Intel(R) Xeon(R) Processor, 2 cores
+  torch_threads: 1
+  device: cpu
