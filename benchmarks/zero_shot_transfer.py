@@ -11,6 +11,14 @@ the scripted controller's row for each setting, for scale:
     python benchmarks/zero_shot_transfer.py results/curriculum/gcmsa/roundup-4v1_1/roundup-4v1.zip \
         --env roundup-6v2 roundup-8v2 --env-kwargs '{}' '{"arena_size": 2500.0}'
 
+``--focus nearest team assigned`` adds, for each setting, rows where every UAV is shown one target
+only and the others' tokens are zeroed as if unknown: its own nearest known target (``nearest``,
+each UAV for itself), the known target nearest the team's centroid (``team``, one target for the
+whole team), or the one the greedy nearest-pair assignment gives it (``assigned``, at most
+ceil(N / targets) UAVs to each, the scripted controller's split). A diagnosis of what seeing one
+target at a time is worth to an actor, and whether the team must agree on it, not a policy: the
+last two rules read every UAV's position.
+
 Used in docs/results.md ("roundup-6v2").
 """
 
@@ -23,13 +31,47 @@ from pathlib import Path
 import numpy as np
 
 from sb3_roundup import GCMSA, make_vec_env
+from sb3_roundup.env.assignment import assign_targets
 from sb3_roundup.env.config import SCENARIOS, make_config
 from sb3_roundup.env.core import RoundupCore
+from sb3_roundup.env.observation import ObservationLayout
 from sb3_roundup.env.scripted import ScriptedController
 from sb3_roundup.evaluation import model_policy
 from sb3_roundup.zoo.callbacks import EVAL_SEED
 from sb3_roundup.zoo.models import load_saved
 from sb3_roundup.zoo.transfer import transfer_actor
+
+
+FOCUS_RULES = ("nearest", "team", "assigned")
+
+
+def show_one_target(config, policy, rule: str):
+    """``policy`` acting on observations in which each UAV sees one pursued target only (see ``--focus``)."""
+    layout = ObservationLayout.build(config.n_uavs, config.n_targets, config.n_obstacles)
+    known, caught = layout.field_index("targets", "known"), layout.field_index("targets", "caught")
+    block = layout.targets
+
+    def act(observations: np.ndarray) -> np.ndarray:
+        obs = np.array(observations, dtype=np.float32)
+        uav = (layout.own.take(obs)[..., 0, :2] + 1.0) / 2.0  # (B, N, 2), in arena sides
+        tokens = block.take(obs)  # (B, N, M, width): a copy, written back below
+        shared = tokens[:, 0]  # detection is shared: UAV 0's picture is everyone's
+        target = uav[:, :1] + shared[..., :2]  # (B, M, 2)
+        pursued = (shared[..., known] > 0.5) & (shared[..., caught] < 0.5)
+        if rule == "nearest":
+            gap = np.linalg.norm(target[:, None] - uav[:, :, None], axis=-1)  # (B, N, M)
+            chosen = np.argmin(np.where(pursued[:, None], gap, np.inf), axis=2)
+        elif rule == "team":
+            gap = np.linalg.norm(target - uav.mean(axis=1, keepdims=True), axis=-1)
+            chosen = np.argmin(np.where(pursued, gap, np.inf), axis=1)[:, None].repeat(config.n_uavs, axis=1)
+        else:
+            chosen = assign_targets(uav, target, pursued)
+        hidden = pursued[:, None, :] & (chosen[..., None] != np.arange(config.n_targets))
+        tokens[hidden] = 0.0
+        obs[..., block.start : block.stop] = tokens.reshape(*obs.shape[:-1], -1)
+        return policy(obs)
+
+    return act
 
 
 def catches(config, policy, episodes: int) -> tuple[np.ndarray, float, np.ndarray]:
@@ -81,10 +123,12 @@ def main() -> None:
     parser.add_argument("--env-kwargs", nargs="+", default=["{}"], help="RoundupConfig overrides as JSON, one setting each")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--scripted", action="store_true", help="add the scripted controller's row for each setting")
+    parser.add_argument("--focus", nargs="*", default=[], choices=FOCUS_RULES, help="add rows with one target shown to each UAV")
     args = parser.parse_args()
     source = load_saved(GCMSA, Path(args.source), "source")
     kwargs = {
-        k: source.policy_kwargs[k] for k in ("embed_dim", "n_heads", "net_arch", "latent_dim") if k in source.policy_kwargs
+        k: source.policy_kwargs[k] for k in ("embed_dim", "n_heads", "net_arch", "latent_dim", "nearest_target_only")
+        if k in source.policy_kwargs
     }
     print(f"actor of {args.source} ({source.num_timesteps:,} agent-steps), {args.episodes} episodes per row")
     print(
@@ -93,13 +137,18 @@ def main() -> None:
     )
     print("|---|---|---|---|---:|---:|---|")
     for env_id in args.env:
-        model = GCMSA("MlpPolicy", make_vec_env(env_id, 1), device="cpu", policy_kwargs=kwargs)
-        transfer_actor(model, args.source)
-        model.policy.set_training_mode(False)
         for overrides in map(json.loads, args.env_kwargs):
+            # One model per setting: an override of a count (n_uavs, n_targets) changes the observation size.
+            model = GCMSA("MlpPolicy", make_vec_env(env_id, 1, **overrides), device="cpu", policy_kwargs=kwargs)
+            transfer_actor(model, args.source)
+            model.policy.set_training_mode(False)
             for observe in (False, True):
                 config = make_config(env_id, **overrides, observe_caught_targets=observe)
                 print(row(env_id, overrides, "shown" if observe else "hidden", config, model_policy(model), args.episodes))
+            config = make_config(env_id, **overrides)
+            for rule in args.focus:
+                policy = show_one_target(config, model_policy(model), rule)
+                print(row(env_id, overrides, f"hidden, one target shown ({rule})", config, policy, args.episodes))
             if args.scripted:
                 config = make_config(env_id, **overrides)
                 print(row(env_id, overrides, "scripted controller", config, ScriptedController(config), args.episodes))

@@ -48,6 +48,32 @@ def test_a_gcmsa_actor_from_roundup_4v1_acts_the_same_on_roundup_6v2(tmp_path):
     model.learn(200)  # and it trains on from there
 
 
+def test_nearest_target_only_acts_as_if_the_farther_targets_were_unknown(tmp_path):
+    _, path = saved(GCMSA, "roundup-4v1", tmp_path)
+    env = make_vec_env("roundup-6v2", n_envs=2, seed=0, max_steps=20)
+    plain = GCMSA("MlpPolicy", env, seed=1, **SHORT)
+    nearest = GCMSA("MlpPolicy", env, seed=1, policy_kwargs=dict(nearest_target_only=True), **SHORT)
+    transfer_actor(plain, path)
+    transfer_actor(nearest, path)  # the option changes no weight: a one-target actor carries over
+    layout = plain.obs_layout
+    known, distance = layout.field_index("targets", "known"), layout.field_index("targets", "distance")
+    obs = th.as_tensor(env.reset()).reshape(2, 6, -1).clone()
+    targets = layout.targets.take(obs)  # a view into obs
+    targets[..., 0] = th.tensor([0.10, -0.05])  # both targets known, the second nearer to every UAV
+    targets[..., distance] = th.tensor([0.10, 0.05])
+    targets[..., known] = 1.0
+    targets[1, :, 1, known] = 0.0  # arena 1: the second target unknown, so the first is the nearest known
+    hidden = obs.clone()
+    layout.targets.take(hidden)[0, :, 0] = 0.0  # arena 0 without its farther target
+    with th.no_grad():
+        got = nearest.actor(obs, extras=False).actions
+        np.testing.assert_array_equal(got.numpy(), plain.actor(hidden, extras=False).actions.numpy())
+        assert not th.allclose(got[0], plain.actor(obs, extras=False).actions[0])
+    # With one target the option changes nothing.
+    one = GCMSA("MlpPolicy", make_vec_env("roundup-4v1", n_envs=2, seed=0), policy_kwargs=dict(nearest_target_only=True), **SHORT)
+    assert one.actor.nearest_target_only is False
+
+
 def test_an_actor_that_does_not_fit_is_refused_with_the_reason(tmp_path):
     _, path = saved(MADDPG, "roundup-4v1", tmp_path)
     other_layout = MADDPG("MlpPolicy", make_vec_env("roundup-6v2", n_envs=2, seed=0), **SHORT)

@@ -14,6 +14,10 @@ Actor, the local perspective (Eq. 20-22, Fig. 6):
   carry what the UAV needs to know about targets and teammates, and the consistency losses shape
   what it does. (``cognition_on_path=False`` gives the head [h_{-g}, x_i] and leaves the
   cognition a side output, as in sb3-roundup 0.1.)
+* Optional (``nearest_target_only``, off by default): the MSA sees only the nearest known target,
+  the other targets masked as if unknown. A soft attention over two targets blends them, and an
+  actor trained on one target then steers between two (docs/results.md, "Two targets at once");
+  the teammates and obstacles are attended as before.
 
 Critic, the global perspective (Eq. 23-24): each agent k's (o_k, a_k) is encoded; agent i's
 encoding attends over the other agents' encodings (as in MAAC) and over its target embeddings
@@ -95,10 +99,15 @@ class GCMSAActor(nn.Module):
         latent_dim: int,
         on_path: bool = True,
         sampling: bool = False,
+        nearest_target_only: bool = False,
     ) -> None:
         super().__init__()
         self.on_path, self.sampling = on_path, sampling
         self.encoder = EntityEncoder(layout, embed_dim)
+        self.n_targets = layout.targets.count
+        self.nearest_target_only = nearest_target_only and self.n_targets > 1
+        self.target_distance = layout.targets.start + layout.field_index("targets", "distance")
+        self.target_stride = layout.targets.width
         self.attention = SoftAttention(embed_dim, embed_dim, embed_dim, n_heads)
         self.cognition = GaussianHead(2 * embed_dim, latent_dim, hidden[-1] if hidden else embed_dim)
         self.mip = nn.Sequential(mlp(embed_dim + (latent_dim if on_path else embed_dim), hidden, action_dim), nn.Tanh())
@@ -106,6 +115,8 @@ class GCMSAActor(nn.Module):
     def forward(self, obs: th.Tensor, extras: bool = True) -> ActorOutput:
         """Actions, and with ``extras`` the local cognition and attention entropy (targets skip them)."""
         own, tokens, mask = self.encoder(obs)
+        if self.nearest_target_only:
+            mask = self._nearest_target(obs, mask)
         context, weights = self.attention(own.unsqueeze(-2), tokens, mask.unsqueeze(-2))
         features = th.cat([own, context.squeeze(-2)], dim=-1)
         if not self.on_path:
@@ -117,6 +128,15 @@ class GCMSAActor(nn.Module):
         preactivation = self.mip[0](head_input)
         actions = self.mip[1](preactivation)
         return ActorOutput(actions, cognition, attention_entropy(weights), preactivation) if extras else ActorOutput(actions)
+
+    def _nearest_target(self, obs: th.Tensor, mask: th.Tensor) -> th.Tensor:
+        """``mask`` with every visible target but the nearest one (the first, on a tie) masked out."""
+        m = self.n_targets
+        distance = obs[..., self.target_distance : self.target_distance + m * self.target_stride : self.target_stride]
+        visible = mask[..., :m]
+        nearest = th.where(visible, distance, th.full_like(distance, th.inf)).argmin(dim=-1, keepdim=True)
+        only = visible & (th.arange(m, device=obs.device) == nearest)
+        return th.cat([only, mask[..., m:]], dim=-1)
 
     def act(self, own: th.Tensor, latent: th.Tensor) -> th.Tensor:
         """MIP: the action from the own embedding h_{-g} and a latent goal (``on_path`` only)."""
@@ -254,6 +274,9 @@ class GCMSAPolicy(CentralisedPolicy):
         training (True) rather than on its mean (False, the default). The KL terms widen the
         Gaussians, and acting on samples of wide Gaussians drowns the latent in noise: measured on
         the easy setting, 0.20 success against 0.72 on the mean (``docs/algorithms.md``).
+    :param nearest_target_only: the actor attends to its nearest known target only, not to every
+        known one (off by default; the same with one target). On two-target presets a roundup-4v1
+        actor rounds up both targets far more often with it (docs/results.md, "roundup-6v2").
     :param kwargs: see :class:`~sb3_roundup.policies.base.CentralisedPolicy`.
     """
 
@@ -268,6 +291,7 @@ class GCMSAPolicy(CentralisedPolicy):
         share_critic_trunk: bool = True,
         cognition_on_path: bool = True,
         cognition_sampling: bool = False,
+        nearest_target_only: bool = False,
         **kwargs: Any,
     ) -> None:
         self.embed_dim, self.n_heads, self.latent_dim = embed_dim, n_heads, latent_dim
@@ -275,6 +299,7 @@ class GCMSAPolicy(CentralisedPolicy):
         self.cognition_decoder = cognition_decoder
         self.share_critic_trunk = share_critic_trunk
         self.cognition_on_path, self.cognition_sampling = cognition_on_path, cognition_sampling
+        self.nearest_target_only = nearest_target_only
         super().__init__(*args, **kwargs)
 
     def make_actor(self) -> nn.Module:
@@ -287,6 +312,7 @@ class GCMSAPolicy(CentralisedPolicy):
             self.latent_dim,
             self.cognition_on_path,
             self.cognition_sampling,
+            self.nearest_target_only,
         )
 
     def make_critic(self) -> nn.Module:
@@ -316,6 +342,7 @@ class GCMSAPolicy(CentralisedPolicy):
             "share_critic_trunk": self.share_critic_trunk,
             "cognition_on_path": self.cognition_on_path,
             "cognition_sampling": self.cognition_sampling,
+            "nearest_target_only": self.nearest_target_only,
         }
 
 
