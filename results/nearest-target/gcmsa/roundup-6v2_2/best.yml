@@ -1,2 +1,2 @@
-success_rate: 0.28
-timesteps: 120000
+success_rate: 0.46
+timesteps: 480000

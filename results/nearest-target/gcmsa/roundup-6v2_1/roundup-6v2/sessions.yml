@@ -1,6 +1,6 @@
 - steps_from: 0
-  steps_to: 200064
-  wall_seconds: 884.1
+  steps_to: 723504
+  wall_seconds: 4650.8
   machine: AMD EPYC, 2 cores
   torch_threads: 1
   device: cpu

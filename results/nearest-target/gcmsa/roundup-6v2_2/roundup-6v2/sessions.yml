@@ -1,6 +1,6 @@
 - steps_from: 0
-  steps_to: 200064
-  wall_seconds: 848.0
+  steps_to: 767712
+  wall_seconds: 4641.5
   machine: AMD EPYC, 2 cores
   torch_threads: 1
   device: cpu
