@@ -92,10 +92,11 @@ def main() -> None:
         if arena != args.scale:
             for clip in (False, True):
                 label = f"in {args.scale:.0f} m units{', clipped' if clip else ''}"
-                views[label] = lambda obs, clip=clip: rescaled(obs, layout, arena / args.scale, clip)
+                ratio = arena / args.scale
+                views[label] = lambda obs, clip=clip, layout=layout, ratio=ratio: rescaled(obs, layout, ratio, clip)
         for label, view in views.items():
             policy = model_policy(model)
-            caught, _, _ = catches(config, lambda obs, view=view: policy(view(obs)), 100)
+            caught, _, _ = catches(config, lambda obs, view=view, policy=policy: policy(view(obs)), 100)
             shares = np.bincount(caught, minlength=config.n_targets + 1) / len(caught)
             print(
                 f"| {arena:.0f} m | {label} | {' / '.join(f'{s:.2f}' for s in shares)} | {shares[-1]:.2f} | "

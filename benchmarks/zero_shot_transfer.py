@@ -41,7 +41,6 @@ from sb3_roundup.zoo.callbacks import EVAL_SEED
 from sb3_roundup.zoo.models import load_saved
 from sb3_roundup.zoo.transfer import transfer_actor
 
-
 FOCUS_RULES = ("nearest", "team", "assigned")
 
 
@@ -123,11 +122,14 @@ def main() -> None:
     parser.add_argument("--env-kwargs", nargs="+", default=["{}"], help="RoundupConfig overrides as JSON, one setting each")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--scripted", action="store_true", help="add the scripted controller's row for each setting")
-    parser.add_argument("--focus", nargs="*", default=[], choices=FOCUS_RULES, help="add rows with one target shown to each UAV")
+    parser.add_argument(
+        "--focus", nargs="*", default=[], choices=FOCUS_RULES, help="add rows with one target shown to each UAV"
+    )
     args = parser.parse_args()
     source = load_saved(GCMSA, Path(args.source), "source")
     kwargs = {
-        k: source.policy_kwargs[k] for k in ("embed_dim", "n_heads", "net_arch", "latent_dim", "nearest_target_only")
+        k: source.policy_kwargs[k]
+        for k in ("embed_dim", "n_heads", "net_arch", "latent_dim", "nearest_target_only")
         if k in source.policy_kwargs
     }
     print(f"actor of {args.source} ({source.num_timesteps:,} agent-steps), {args.episodes} episodes per row")

@@ -70,7 +70,8 @@ def test_nearest_target_only_acts_as_if_the_farther_targets_were_unknown(tmp_pat
         np.testing.assert_array_equal(got.numpy(), plain.actor(hidden, extras=False).actions.numpy())
         assert not th.allclose(got[0], plain.actor(obs, extras=False).actions[0])
     # With one target the option changes nothing.
-    one = GCMSA("MlpPolicy", make_vec_env("roundup-4v1", n_envs=2, seed=0), policy_kwargs=dict(nearest_target_only=True), **SHORT)
+    one_target = make_vec_env("roundup-4v1", n_envs=2, seed=0)
+    one = GCMSA("MlpPolicy", one_target, policy_kwargs=dict(nearest_target_only=True), **SHORT)
     assert one.actor.nearest_target_only is False
 
 
