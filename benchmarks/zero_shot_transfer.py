@@ -152,7 +152,6 @@ def main() -> None:
                 policy = show_one_target(config, model_policy(model), rule)
                 print(row(env_id, overrides, f"hidden, one target shown ({rule})", config, policy, args.episodes))
             if args.scripted:
-                config = make_config(env_id, **overrides)
                 print(row(env_id, overrides, "scripted controller", config, ScriptedController(config), args.episodes))
 
 

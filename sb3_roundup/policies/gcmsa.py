@@ -104,10 +104,8 @@ class GCMSAActor(nn.Module):
         super().__init__()
         self.on_path, self.sampling = on_path, sampling
         self.encoder = EntityEncoder(layout, embed_dim)
-        self.n_targets = layout.targets.count
-        self.nearest_target_only = nearest_target_only and self.n_targets > 1
-        self.target_distance = layout.targets.start + layout.field_index("targets", "distance")
-        self.target_stride = layout.targets.width
+        self.targets, self.distance_column = layout.targets, layout.field_index("targets", "distance")
+        self.nearest_target_only = nearest_target_only and layout.targets.count > 1
         self.attention = SoftAttention(embed_dim, embed_dim, embed_dim, n_heads)
         self.cognition = GaussianHead(2 * embed_dim, latent_dim, hidden[-1] if hidden else embed_dim)
         self.mip = nn.Sequential(mlp(embed_dim + (latent_dim if on_path else embed_dim), hidden, action_dim), nn.Tanh())
@@ -131,8 +129,8 @@ class GCMSAActor(nn.Module):
 
     def _nearest_target(self, obs: th.Tensor, mask: th.Tensor) -> th.Tensor:
         """``mask`` with every visible target but the nearest one (the first, on a tie) masked out."""
-        m = self.n_targets
-        distance = obs[..., self.target_distance : self.target_distance + m * self.target_stride : self.target_stride]
+        m = self.targets.count
+        distance = self.targets.take(obs)[..., self.distance_column]  # (..., M)
         visible = mask[..., :m]
         nearest = th.where(visible, distance, th.full_like(distance, th.inf)).argmin(dim=-1, keepdim=True)
         only = visible & (th.arange(m, device=obs.device) == nearest)
@@ -276,7 +274,7 @@ class GCMSAPolicy(CentralisedPolicy):
         the easy setting, 0.20 success against 0.72 on the mean (``docs/algorithms.md``).
     :param nearest_target_only: the actor attends to its nearest known target only, not to every
         known one (off by default; the same with one target). On two-target presets a roundup-4v1
-        actor rounds up both targets far more often with it (docs/results.md, "roundup-6v2").
+        actor rounds up both targets far more often with it (docs/results.md, "Two targets at once").
     :param kwargs: see :class:`~sb3_roundup.policies.base.CentralisedPolicy`.
     """
 
