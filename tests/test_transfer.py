@@ -14,6 +14,7 @@ from sb3_roundup import GCMSA, MADDPG, make_vec_env
 from sb3_roundup.policies.gcmsa import GCMSAActor
 from sb3_roundup.zoo.compare import finished_run
 from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum, stage_budgets
+from sb3_roundup.zoo.hyperparams import build_experiment
 from sb3_roundup.zoo.shipped import _first_stage, model_card
 from sb3_roundup.zoo.train import TrainArgs
 from sb3_roundup.zoo.transfer import transfer_actor
@@ -212,6 +213,17 @@ def test_shared_hyperparams_reach_every_stage_under_stage_twos_own():
     assert CURRICULA["gcmsa-rehearsal"].stage_one_hyperparams() == {}  # stage 1 runs of before stay reused
     overridden = Curriculum("gcmsa", "roundup-4v1", 0.25, 0, hyperparams={"beta": 0.5}, shared_hyperparams={"beta": 0.0})
     assert overridden.stage_one_hyperparams() == {"beta": 0.0} and overridden.stage_two_hyperparams()["beta"] == 0.5
+
+
+def test_the_nearest_target_curriculum_changes_the_actor_in_stage_2_only():
+    curriculum = CURRICULA["gcmsa-nearest-target"]
+    assert stage_budgets(curriculum, "roundup-6v2") == (400_000, 1_800_000)
+    assert curriculum.stage_one_hyperparams() == {}  # plain roundup-4v1 runs, shared with the other curricula
+    stage_two = curriculum.stage_two_hyperparams()
+    assert stage_two["critic_warmup"] == 6000 and stage_two["actor_anchor"] == 0.3
+    built = build_experiment("gcmsa", "roundup-6v2", stage_two).algo_kwargs["policy_kwargs"]
+    default = build_experiment("gcmsa", "roundup-6v2").algo_kwargs["policy_kwargs"]
+    assert built == default | {"nearest_target_only": True}  # the default networks, with the option
 
 
 def test_compare_reuses_a_rehearsal_and_its_continuation_only_with_the_same_settings(tmp_path):

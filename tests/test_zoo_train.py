@@ -163,7 +163,8 @@ def test_a_killed_run_resumes_in_place_without_a_seam(tmp_path):
     assert steps[-1] >= 3600 and not np.isnan(log["train/td_loss"]).all()
 
 
-def test_ctrl_c_saves_the_model_and_a_checkpoint_and_exits_cleanly(tmp_path):
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_or_sigterm_saves_the_model_and_a_checkpoint_and_exits_cleanly(tmp_path, stop):
     args = ["train", "maddpg", "-n", "100000", "-f", str(tmp_path), *QUICK]
     # Ctrl-C as in a terminal, even where the test runs in the background (which ignores SIGINT,
     # and a child inherits that).
@@ -176,7 +177,7 @@ def test_ctrl_c_saves_the_model_and_a_checkpoint_and_exits_cleanly(tmp_path):
     )
     folder = tmp_path / "maddpg" / "roundup-3v1_1"
     wait_for_checkpoint(folder, 600, process)
-    process.send_signal(signal.SIGINT)
+    process.send_signal(stop)
     out, err = process.communicate(timeout=120)
     assert process.returncode == 0, err
     assert "interrupted at" in out

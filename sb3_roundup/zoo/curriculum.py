@@ -59,6 +59,9 @@ class Curriculum:
         return {**shared, "critic_warmup": self.critic_warmup, **anchor, **(self.hyperparams or {})}
 
 
+#: GCMSA's default networks with ``nearest_target_only``, as a ``-params policy_kwargs:`` value.
+NEAREST_TARGET_POLICY = "dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True)"
+
 CURRICULA: dict[str, Curriculum] = {
     # A quarter of the episodes on roundup-4v1 (500 of 2000: 400,000 agent-steps, where GCMSA's
     # recipe solves 4v1), then the rest on the preset, where GCMSA from scratch learns nothing on
@@ -71,6 +74,13 @@ CURRICULA: dict[str, Curriculum] = {
     # whose last stage improves on roundup-6v2 (docs/results.md, "roundup-6v2").
     "gcmsa-rehearsal": Curriculum(
         "gcmsa", "roundup-4v1", 0.25, 3000, actor_anchor=0.3, rehearsal={"arena_size": 2500.0}, rehearsal_share=0.25
+    ),
+    # 500 episodes on roundup-4v1 (no change there: one target), then 1500 on the preset with the
+    # actor attending to its nearest known target only, anchored (0.3) to stage 1's actions: the
+    # shipped 4v1 actor with the option doubled its zero-shot success on roundup-6v2 (0.32 against
+    # 0.16) and fine-tuned so reached 0.28-0.40 (docs/results.md, "Two targets at once").
+    "gcmsa-nearest-target": Curriculum(
+        "gcmsa", "roundup-4v1", 0.25, 6000, actor_anchor=0.3, hyperparams={"policy_kwargs": NEAREST_TARGET_POLICY}
     ),
     # The same with the consistency terms off in every stage (alpha = lambda = beta = 0): roundup-3v1
     # actors trained without them carried over to roundup-6v2's 4 km arena twice as well as GCMSA's

@@ -26,8 +26,12 @@ import os
 import platform
 import shlex
 import shutil
+import signal
 import sys
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -296,6 +300,25 @@ class SessionRecord:
         _write_yaml(self.path, [*self.earlier, entry])
 
 
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Inside, SIGTERM (what ``kill``, a batch scheduler or the end of a session sends) stops training
+    as Ctrl-C does, so the run saves its model and a checkpoint instead of losing what it learnt
+    since the last one. Outside the main thread (where no handler can be set) it does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def _learn(
     model: BaseAlgorithm,
     experiment: Experiment,
@@ -318,13 +341,14 @@ def _learn(
     )
     try:
         if remaining > 0:
-            model.learn(
-                remaining,
-                callback=CallbackList([evaluation, checkpoint, TrainingLogCallback(folder / f"{session}.progress.csv")]),
-                reset_num_timesteps=reset,
-                progress_bar=args.progress,
-                tb_log_name=f"{args.algo}_{args.env}",
-            )
+            with sigterm_as_interrupt():
+                model.learn(
+                    remaining,
+                    callback=CallbackList([evaluation, checkpoint, TrainingLogCallback(folder / f"{session}.progress.csv")]),
+                    reset_num_timesteps=reset,
+                    progress_bar=args.progress,
+                    tb_log_name=f"{args.algo}_{args.env}",
+                )
     except KeyboardInterrupt:
         print(f"\ninterrupted at {model.num_timesteps:,} agent-steps: saving the model and a checkpoint", flush=True)
         save_model(model, folder / f"{args.env}.zip")
