@@ -1,2 +1,2 @@
-success_rate: 0.44
-timesteps: 720000
+success_rate: 0.48
+timesteps: 1200000

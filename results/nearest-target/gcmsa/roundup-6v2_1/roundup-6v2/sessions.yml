@@ -4,3 +4,9 @@
   machine: AMD EPYC, 2 cores
   torch_threads: 1
   device: cpu
+- steps_from: 723504
+  steps_to: 1200000
+  wall_seconds: 3285.6
+  machine: AMD EPYC, 2 cores
+  torch_threads: 1
+  device: cpu
