@@ -224,6 +224,9 @@ def test_the_nearest_target_curriculum_changes_the_actor_in_stage_2_only():
     built = build_experiment("gcmsa", "roundup-6v2", stage_two).algo_kwargs["policy_kwargs"]
     default = build_experiment("gcmsa", "roundup-6v2").algo_kwargs["policy_kwargs"]
     assert built == default | {"nearest_target_only": True}  # the default networks, with the option
+    open_arena = CURRICULA["gcmsa-nearest-target-open"]
+    assert open_arena.first_env_kwargs == {"arena_size": 4000.0}  # stage 1 in the preset's arena
+    assert open_arena.stage_two_hyperparams() == stage_two and stage_budgets(open_arena, "roundup-6v2") == (400_000, 1_800_000)
 
 
 def test_compare_reuses_a_rehearsal_and_its_continuation_only_with_the_same_settings(tmp_path):

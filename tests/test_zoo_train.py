@@ -322,10 +322,17 @@ def test_compare_trains_a_curriculum_with_a_rehearsal_in_three_stages_then_reuse
         CURRICULA,
         "rehearsed",
         Curriculum(
-            "gcmsa", "roundup-4v1", 0.25, 0, rehearsal=rehearsal, rehearsal_share=0.25, shared_hyperparams={"beta": 0.0}
+            "gcmsa",
+            "roundup-4v1",
+            0.25,
+            0,
+            rehearsal=rehearsal,
+            rehearsal_share=0.25,
+            shared_hyperparams={"beta": 0.0},
+            first_env_kwargs={"arena_size": 3000.0},
         ),
     )
-    # 4 episodes of roundup-3v1: one on roundup-4v1, one on roundup-3v1 in a 2 km arena, two on roundup-3v1.
+    # 4 episodes of roundup-3v1: one on roundup-4v1 in a 3 km arena, one on roundup-3v1 in a 2 km arena, two on roundup-3v1.
     kwargs = dict(seeds=1, n_timesteps=2400, log_folder=tmp_path, n_episodes=2, eval_freq=600, verbose=0)
     _, results = compare(["rehearsed"], "roundup-3v1", **kwargs)
     stage_one = tmp_path / "gcmsa" / "roundup-4v1_1"
@@ -333,6 +340,7 @@ def test_compare_trains_a_curriculum_with_a_rehearsal_in_three_stages_then_reuse
     two = yaml.safe_load((stage_two / "roundup-3v1" / "args.yml").read_text())
     three = yaml.safe_load((stage_three / "roundup-3v1" / "args.yml").read_text())
     one = yaml.safe_load((stage_one / "roundup-4v1" / "args.yml").read_text())
+    assert one["env_kwargs"] == {"arena_size": 3000.0}
     assert one["hyperparams"] == {"beta": 0.0} and two["hyperparams"] == {"beta": 0.0, "critic_warmup": 0}  # every stage
     assert two["env_kwargs"] == rehearsal and two["init_actor"] == str(stage_one / "roundup-4v1.zip")
     assert three["env_kwargs"] == {} and three["trained_agent"] == str(stage_two / "checkpoints" / "rl_model_600_steps.zip")

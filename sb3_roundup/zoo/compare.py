@@ -264,9 +264,9 @@ def _curriculum_run(
         frequency = max(1, steps // 4) if env != env_id else eval_freq if eval_freq is not None else max(1, steps // 10)
         return train(TrainArgs(algo, env, steps, seed, str(log_folder), eval_freq=frequency, verbose=verbose, **args))
 
-    stage_one = curriculum.stage_one_hyperparams()
-    found = finished_run(log_folder, algo, curriculum.first_env, seed, budgets[0], stage_one)
-    first = stage(curriculum.first_env, budgets[0], found, hyperparams=stage_one)
+    stage_one, first_kwargs = curriculum.stage_one_hyperparams(), curriculum.first_env_kwargs or {}
+    found = finished_run(log_folder, algo, curriculum.first_env, seed, budgets[0], stage_one, env_kwargs=first_kwargs)
+    first = stage(curriculum.first_env, budgets[0], found, hyperparams=stage_one, env_kwargs=dict(first_kwargs))
     init_actor = first / f"{curriculum.first_env}.zip"
     found = finished_run(log_folder, algo, env_id, seed, budgets[1], stage_two, init_actor, rehearsal)
     second = stage(env_id, budgets[1], found, hyperparams=stage_two, init_actor=str(init_actor), env_kwargs=dict(rehearsal))

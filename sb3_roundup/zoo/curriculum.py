@@ -22,6 +22,8 @@ class Curriculum:
     """:param algo: the algorithm of both stages.
     :param first_env: stage 1's preset.
     :param first_share: the share of the preset's episodes that stage 1 plays.
+    :param first_env_kwargs: ``RoundupConfig`` overrides of stage 1 (``--env-kwargs``; e.g. the
+        preset's larger arena), by default none.
     :param critic_warmup: stage 2's gradient steps that train only the fresh critic under the
         transferred actor.
     :param actor_anchor: stage 2's weight of the distance from the transferred actor's actions in
@@ -45,6 +47,7 @@ class Curriculum:
     rehearsal_share: float = 0.0
     hyperparams: dict[str, Any] | None = None
     shared_hyperparams: dict[str, Any] | None = None
+    first_env_kwargs: dict[str, Any] | None = None
 
     def stage_one_hyperparams(self) -> dict[str, Any]:
         """The ``-params`` overrides of stage 1."""
@@ -82,6 +85,18 @@ CURRICULA: dict[str, Curriculum] = {
     "gcmsa-nearest-target": Curriculum(
         "gcmsa", "roundup-4v1", 0.25, 6000, actor_anchor=0.3, hyperparams={"policy_kwargs": NEAREST_TARGET_POLICY}
     ),
+    # The same with stage 1 in the two-target presets' 4 km arena, where the one-target actors of
+    # the 2.5 km arena find and round up their target far less often than the scripted controller
+    # (docs/results.md, "What is left is the 4 km arena"). Under test.
+    "gcmsa-nearest-target-open": Curriculum(
+        "gcmsa",
+        "roundup-4v1",
+        0.25,
+        6000,
+        actor_anchor=0.3,
+        hyperparams={"policy_kwargs": NEAREST_TARGET_POLICY},
+        first_env_kwargs={"arena_size": 4000.0},
+    ),
     # The same with the consistency terms off in every stage (alpha = lambda = beta = 0): roundup-3v1
     # actors trained without them carried over to roundup-6v2's 4 km arena twice as well as GCMSA's
     # (docs/results.md, "Is the goal consistency in the way on two targets?").
@@ -102,7 +117,7 @@ def stage_budgets(curriculum: Curriculum, env_id: str, n_timesteps: int | None =
     """Agent-steps of each stage, stage 1 (on ``first_env``) first, for a budget of ``n_timesteps``
     agent-steps on ``env_id`` (default: its hyperparameter file's), split by episodes."""
     budget = int(n_timesteps or build_experiment(curriculum.algo, env_id).n_timesteps)
-    config, first = make_config(env_id), make_config(curriculum.first_env)
+    config, first = make_config(env_id), make_config(curriculum.first_env, **(curriculum.first_env_kwargs or {}))
     episode = config.max_steps * config.n_uavs
     first_episodes = round(curriculum.first_share * budget / episode)
     stages = [first_episodes * first.max_steps * first.n_uavs]
