@@ -22,8 +22,6 @@ class Curriculum:
     """:param algo: the algorithm of both stages.
     :param first_env: stage 1's preset.
     :param first_share: the share of the preset's episodes that stage 1 plays.
-    :param first_env_kwargs: ``RoundupConfig`` overrides of stage 1 (``--env-kwargs``; e.g. the
-        preset's larger arena), by default none.
     :param critic_warmup: stage 2's gradient steps that train only the fresh critic under the
         transferred actor.
     :param actor_anchor: stage 2's weight of the distance from the transferred actor's actions in
@@ -35,7 +33,9 @@ class Curriculum:
     :param hyperparams: stage 2's other ``-params`` overrides (stage 3, which continues stage 2's
         model, keeps them).
     :param shared_hyperparams: ``-params`` overrides of every stage, stage 1 included (e.g. the
-        consistency weights of an ablation); stage 2's own are laid over them."""
+        consistency weights of an ablation); stage 2's own are laid over them.
+    :param first_env_kwargs: ``RoundupConfig`` overrides of stage 1 (``--env-kwargs``; e.g. the
+        preset's larger arena), by default none."""
 
     algo: str
     first_env: str
@@ -81,7 +81,7 @@ CURRICULA: dict[str, Curriculum] = {
     # 500 episodes on roundup-4v1 (no change there: one target), then 1500 on the preset with the
     # actor attending to its nearest known target only, anchored (0.3) to stage 1's actions: the
     # shipped 4v1 actor with the option doubled its zero-shot success on roundup-6v2 (0.32 against
-    # 0.16) and fine-tuned so reached 0.28-0.40 (docs/results.md, "Two targets at once").
+    # 0.16) and fine-tuned so reached 0.40 / 0.38 (docs/results.md, "Two targets at once").
     "gcmsa-nearest-target": Curriculum(
         "gcmsa", "roundup-4v1", 0.25, 6000, actor_anchor=0.3, hyperparams={"policy_kwargs": NEAREST_TARGET_POLICY}
     ),
