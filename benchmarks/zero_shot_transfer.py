@@ -17,7 +17,9 @@ each UAV for itself), the known target nearest the team's centroid (``team``, on
 whole team), or the one the greedy nearest-pair assignment gives it (``assigned``, at most
 ceil(N / targets) UAVs to each, the scripted controller's split). A diagnosis of what seeing one
 target at a time is worth to an actor, and whether the team must agree on it, not a policy: the
-last two rules read every UAV's position.
+last two rules read every UAV's position. ``--observe-as 2500`` adds, for each setting, rows where
+the observations are put in the units of a 2500 m arena (every length over 2500 m instead of over
+the arena's side, clipped to [-1, 1]): what the actor's mismatch of scale costs it in a larger arena.
 
 Used in docs/results.md ("roundup-6v2").
 """
@@ -73,6 +75,32 @@ def show_one_target(config, policy, rule: str):
     return act
 
 
+def observed_as(config, policy, side: float):
+    """``policy`` acting on observations whose lengths are in units of a ``side``-metre arena (the
+    observations divide positions, distances and radii by the arena's side; see
+    ``sb3_roundup/env/observation.py``), clipped to [-1, 1]."""
+    layout = ObservationLayout.build(config.n_uavs, config.n_targets, config.n_obstacles)
+    lengths = {"walls": 4, "targets": 3, "teammates": 3, "obstacles": 4}  # leading fields that are lengths
+    columns = np.array(
+        [
+            block.start + token * block.width + field
+            for block in layout.blocks
+            if block.name in lengths
+            for token in range(block.count)
+            for field in range(lengths[block.name])
+        ],
+        dtype=int,
+    )
+    factor = config.arena_size / side
+
+    def act(observations: np.ndarray) -> np.ndarray:
+        obs = np.array(observations, dtype=np.float32)
+        obs[..., columns] = np.clip(obs[..., columns] * factor, -1.0, 1.0)
+        return policy(obs)
+
+    return act
+
+
 def catches(config, policy, episodes: int) -> tuple[np.ndarray, float, np.ndarray]:
     """Targets caught per episode ``(E,)``, the mean step of the first catch (NaN if none), and the
     step at which the team first knew its first, second, ... target ``(E, M)`` (NaN: never)."""
@@ -123,13 +151,16 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--scripted", action="store_true", help="add the scripted controller's row for each setting")
     parser.add_argument(
+        "--observe-as", type=float, metavar="SIDE", help="add rows with the observations in a SIDE-metre arena's units"
+    )
+    parser.add_argument(
         "--focus", nargs="*", default=[], choices=FOCUS_RULES, help="add rows with one target shown to each UAV"
     )
     args = parser.parse_args()
     source = load_saved(GCMSA, Path(args.source), "source")
     kwargs = {
         k: source.policy_kwargs[k]
-        for k in ("embed_dim", "n_heads", "net_arch", "latent_dim", "nearest_target_only")
+        for k in ("embed_dim", "n_heads", "net_arch", "latent_dim", "nearest_target_only", "length_scale")
         if k in source.policy_kwargs
     }
     print(f"actor of {args.source} ({source.num_timesteps:,} agent-steps), {args.episodes} episodes per row")
@@ -151,6 +182,14 @@ def main() -> None:
             for rule in args.focus:
                 policy = show_one_target(config, model_policy(model), rule)
                 print(row(env_id, overrides, f"hidden, one target shown ({rule})", config, policy, args.episodes))
+            if args.observe_as:
+                as_side = f"in {args.observe_as:.0f} m units"
+                policy = observed_as(config, model_policy(model), args.observe_as)
+                print(row(env_id, overrides, f"hidden, {as_side}", config, policy, args.episodes))
+                for rule in args.focus:
+                    policy = show_one_target(config, observed_as(config, model_policy(model), args.observe_as), rule)
+                    label = f"hidden, {as_side}, one target shown ({rule})"
+                    print(row(env_id, overrides, label, config, policy, args.episodes))
             if args.scripted:
                 print(row(env_id, overrides, "scripted controller", config, ScriptedController(config), args.episodes))
 

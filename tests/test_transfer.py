@@ -76,6 +76,39 @@ def test_nearest_target_only_acts_as_if_the_farther_targets_were_unknown(tmp_pat
     assert one.actor.nearest_target_only is False
 
 
+def test_length_scale_shows_the_actor_its_lengths_in_a_smaller_arenas_units(tmp_path):
+    _, path = saved(GCMSA, "roundup-4v1", tmp_path)
+    env = make_vec_env("roundup-6v2", n_envs=2, seed=0, max_steps=20)
+    plain = GCMSA("MlpPolicy", env, seed=1, **SHORT)
+    scaled = GCMSA("MlpPolicy", env, seed=1, policy_kwargs=dict(length_scale=1.6, nearest_target_only=True), **SHORT)
+    transfer_actor(plain, path)
+    transfer_actor(scaled, path)  # no weight of its own either
+    layout = plain.obs_layout
+    obs = th.as_tensor(env.reset()).reshape(2, 6, -1).clone()
+    layout.targets.take(obs)[..., layout.field_index("targets", "known")] = 1.0  # both targets known
+    # By hand: every length field of the layout 1.6 times larger, clipped to [-1, 1]; the rest as it was.
+    lengths = {"walls": ["west", "east", "south", "north"], "targets": ["dx", "dy", "distance"]}
+    lengths |= {"teammates": ["dx", "dy", "distance"], "obstacles": ["dx", "dy", "surface_distance", "radius"]}
+    seen = obs.clone()
+    for block, fields in lengths.items():
+        columns = [layout.field_index(block, field) for field in fields]
+        tokens = getattr(layout, block).take(seen)
+        tokens[..., columns] = (tokens[..., columns] * 1.6).clamp(-1.0, 1.0)
+    assert (seen.abs() == 1.0).any() and not th.equal(seen, obs)  # something was scaled, something clipped
+    nearest = GCMSA("MlpPolicy", env, seed=1, policy_kwargs=dict(nearest_target_only=True), **SHORT)
+    transfer_actor(nearest, path)
+    with th.no_grad():
+        np.testing.assert_allclose(
+            scaled.actor(obs, extras=False).actions.numpy(), nearest.actor(seen, extras=False).actions.numpy(), atol=1e-6
+        )
+        assert not th.allclose(scaled.actor(obs, extras=False).actions, plain.actor(obs, extras=False).actions)
+    saved_path = tmp_path / "scaled.zip"
+    scaled.save(saved_path)
+    assert GCMSA.load(saved_path).actor.length_scale == 1.6
+    with pytest.raises(ValueError, match="length_scale=0.0 is invalid: must be > 0"):
+        GCMSA("MlpPolicy", env, policy_kwargs=dict(length_scale=0.0), **SHORT)
+
+
 def test_an_actor_that_does_not_fit_is_refused_with_the_reason(tmp_path):
     _, path = saved(MADDPG, "roundup-4v1", tmp_path)
     other_layout = MADDPG("MlpPolicy", make_vec_env("roundup-6v2", n_envs=2, seed=0), **SHORT)
@@ -224,6 +257,8 @@ def test_the_nearest_target_curriculum_changes_the_actor_in_stage_2_only():
     built = build_experiment("gcmsa", "roundup-6v2", stage_two).algo_kwargs["policy_kwargs"]
     default = build_experiment("gcmsa", "roundup-6v2").algo_kwargs["policy_kwargs"]
     assert built == default | {"nearest_target_only": True}  # the default networks, with the option
+    scaled = build_experiment("gcmsa", "roundup-6v2", CURRICULA["gcmsa-nearest-target-scaled"].stage_two_hyperparams())
+    assert scaled.algo_kwargs["policy_kwargs"] == built | {"length_scale": 1.6}  # 4 km read in 2.5 km units
     open_arena = CURRICULA["gcmsa-nearest-target-open"]
     assert open_arena.first_env_kwargs == {"arena_size": 4000.0}  # stage 1 in the preset's arena
     assert open_arena.stage_two_hyperparams() == stage_two and stage_budgets(open_arena, "roundup-6v2") == (400_000, 1_800_000)

@@ -18,6 +18,11 @@ Actor, the local perspective (Eq. 20-22, Fig. 6):
   the other targets masked as if unknown. A soft attention over two targets blends them, and an
   actor trained on one target then steers between two (docs/results.md, "Two targets at once");
   the teammates and obstacles are attended as before.
+* Optional (``length_scale``, 1 by default): the actor multiplies the observation's lengths
+  (positions, distances, radii, wall distances; all over the arena's side) by this factor and
+  clips them to [-1, 1] before reading them. 1.6 shows a 4 km arena in a 2.5 km arena's units,
+  so that an actor trained in 2.5 km sees the capture ring, speeds and gaps at the sizes it
+  learnt them (docs/results.md, "The arena's scale").
 
 Critic, the global perspective (Eq. 23-24): each agent k's (o_k, a_k) is encoded; agent i's
 encoding attends over the other agents' encodings (as in MAAC) and over its target embeddings
@@ -80,6 +85,18 @@ class EntityEncoder(nn.Module):
         return self.own(obs[..., self.own_index]), tokens, extended[..., self.visible_index] > 0.5
 
 
+def length_columns(layout: ObservationLayout, factor: float) -> th.Tensor:
+    """A ``(layout.size,)`` vector that is ``factor`` at the observation's lengths (walls' distances;
+    targets', teammates' and obstacles' dx, dy and distance; obstacles' radius) and 1 elsewhere."""
+    scale = th.ones(layout.size)
+    leading = {"walls": 4, "targets": 3, "teammates": 3, "obstacles": 4}  # the block's first fields that are lengths
+    for block in layout.blocks:
+        for token in range(block.count if block.name in leading else 0):
+            start = block.start + token * block.width
+            scale[start : start + leading[block.name]] = factor
+    return scale
+
+
 def acting_latent(cognition: Gaussian, sample: bool) -> th.Tensor:
     """The latent a network acts on: the cognition's mean, or a reparameterised sample of it."""
     return cognition.rsample() if sample else cognition.mean
@@ -100,10 +117,15 @@ class GCMSAActor(nn.Module):
         on_path: bool = True,
         sampling: bool = False,
         nearest_target_only: bool = False,
+        length_scale: float = 1.0,
     ) -> None:
         super().__init__()
+        if not length_scale > 0:
+            raise ValueError(f"length_scale={length_scale} is invalid: must be > 0")
         self.on_path, self.sampling = on_path, sampling
         self.encoder = EntityEncoder(layout, embed_dim)
+        self.length_scale = length_scale
+        self.register_buffer("observation_scale", length_columns(layout, length_scale), persistent=False)
         self.targets, self.distance_column = layout.targets, layout.field_index("targets", "distance")
         self.nearest_target_only = nearest_target_only and layout.targets.count > 1
         self.attention = SoftAttention(embed_dim, embed_dim, embed_dim, n_heads)
@@ -112,9 +134,10 @@ class GCMSAActor(nn.Module):
 
     def forward(self, obs: th.Tensor, extras: bool = True) -> ActorOutput:
         """Actions, and with ``extras`` the local cognition and attention entropy (targets skip them)."""
-        own, tokens, mask = self.encoder(obs)
+        seen = obs if self.length_scale == 1.0 else (obs * self.observation_scale).clamp(-1.0, 1.0)
+        own, tokens, mask = self.encoder(seen)
         if self.nearest_target_only:
-            mask = self._nearest_target(obs, mask)
+            mask = self._nearest_target(obs, mask)  # on the unclipped distances
         context, weights = self.attention(own.unsqueeze(-2), tokens, mask.unsqueeze(-2))
         features = th.cat([own, context.squeeze(-2)], dim=-1)
         if not self.on_path:
@@ -275,6 +298,10 @@ class GCMSAPolicy(CentralisedPolicy):
     :param nearest_target_only: the actor attends to its nearest known target only, not to every
         known one (off by default; the same with one target). On two-target presets a roundup-4v1
         actor rounds up both targets far more often with it (docs/results.md, "Two targets at once").
+    :param length_scale: the actor reads the observation's lengths times this factor, clipped to
+        [-1, 1] (1, the default, changes nothing). The observations divide lengths by the arena's
+        side, so 1.6 shows the 4 km presets in the 2.5 km presets' units, and an actor trained in
+        2.5 km acts in 4 km at the sizes it learnt (docs/results.md, "The arena's scale").
     :param kwargs: see :class:`~sb3_roundup.policies.base.CentralisedPolicy`.
     """
 
@@ -290,6 +317,7 @@ class GCMSAPolicy(CentralisedPolicy):
         cognition_on_path: bool = True,
         cognition_sampling: bool = False,
         nearest_target_only: bool = False,
+        length_scale: float = 1.0,
         **kwargs: Any,
     ) -> None:
         self.embed_dim, self.n_heads, self.latent_dim = embed_dim, n_heads, latent_dim
@@ -297,7 +325,7 @@ class GCMSAPolicy(CentralisedPolicy):
         self.cognition_decoder = cognition_decoder
         self.share_critic_trunk = share_critic_trunk
         self.cognition_on_path, self.cognition_sampling = cognition_on_path, cognition_sampling
-        self.nearest_target_only = nearest_target_only
+        self.nearest_target_only, self.length_scale = nearest_target_only, length_scale
         super().__init__(*args, **kwargs)
 
     def make_actor(self) -> nn.Module:
@@ -311,6 +339,7 @@ class GCMSAPolicy(CentralisedPolicy):
             self.cognition_on_path,
             self.cognition_sampling,
             self.nearest_target_only,
+            self.length_scale,
         )
 
     def make_critic(self) -> nn.Module:
@@ -341,6 +370,7 @@ class GCMSAPolicy(CentralisedPolicy):
             "cognition_on_path": self.cognition_on_path,
             "cognition_sampling": self.cognition_sampling,
             "nearest_target_only": self.nearest_target_only,
+            "length_scale": self.length_scale,
         }
 
 

@@ -64,6 +64,10 @@ class Curriculum:
 
 #: GCMSA's default networks with ``nearest_target_only``, as a ``-params policy_kwargs:`` value.
 NEAREST_TARGET_POLICY = "dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True)"
+#: The same, reading a 4 km arena's lengths in a 2.5 km arena's units (``length_scale``).
+SCALED_NEAREST_TARGET_POLICY = (
+    "dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True, length_scale=1.6)"
+)
 
 CURRICULA: dict[str, Curriculum] = {
     # A quarter of the episodes on roundup-4v1 (500 of 2000: 400,000 agent-steps, where GCMSA's
@@ -84,6 +88,13 @@ CURRICULA: dict[str, Curriculum] = {
     # 0.16) and fine-tuned so reached 0.40 / 0.38 (docs/results.md, "Two targets at once").
     "gcmsa-nearest-target": Curriculum(
         "gcmsa", "roundup-4v1", 0.25, 6000, actor_anchor=0.3, hyperparams={"policy_kwargs": NEAREST_TARGET_POLICY}
+    ),
+    # The same with stage 2's actor reading the 4 km presets' lengths in a 2.5 km arena's units
+    # (length_scale 1.6): stage 1's actor then sees the capture ring and its pursuit at the sizes it
+    # learnt them; unchanged, the shipped 4v1 actor so scored 0.55 on roundup-6v2 against 0.39
+    # (docs/results.md, "The arena's scale"). Not yet trained.
+    "gcmsa-nearest-target-scaled": Curriculum(
+        "gcmsa", "roundup-4v1", 0.25, 6000, actor_anchor=0.3, hyperparams={"policy_kwargs": SCALED_NEAREST_TARGET_POLICY}
     ),
     # The same with stage 1 in the two-target presets' 4 km arena, where the one-target actors of
     # the 2.5 km arena find and round up their target far less often than the scripted controller
