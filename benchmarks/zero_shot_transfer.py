@@ -39,6 +39,7 @@ from sb3_roundup.env.core import RoundupCore
 from sb3_roundup.env.observation import ObservationLayout
 from sb3_roundup.env.scripted import ScriptedController
 from sb3_roundup.evaluation import model_policy
+from sb3_roundup.policies.gcmsa import length_factors
 from sb3_roundup.zoo.callbacks import EVAL_SEED
 from sb3_roundup.zoo.models import load_saved
 from sb3_roundup.zoo.transfer import transfer_actor
@@ -77,26 +78,13 @@ def show_one_target(config, policy, rule: str):
 
 def observed_as(config, policy, side: float):
     """``policy`` acting on observations whose lengths are in units of a ``side``-metre arena (the
-    observations divide positions, distances and radii by the arena's side; see
-    ``sb3_roundup/env/observation.py``), clipped to [-1, 1]."""
+    observations divide positions, distances and radii by the arena's side), clipped to [-1, 1]:
+    what ``GCMSAPolicy(length_scale=arena / side)`` does inside the actor."""
     layout = ObservationLayout.build(config.n_uavs, config.n_targets, config.n_obstacles)
-    lengths = {"walls": 4, "targets": 3, "teammates": 3, "obstacles": 4}  # leading fields that are lengths
-    columns = np.array(
-        [
-            block.start + token * block.width + field
-            for block in layout.blocks
-            if block.name in lengths
-            for token in range(block.count)
-            for field in range(lengths[block.name])
-        ],
-        dtype=int,
-    )
-    factor = config.arena_size / side
+    factors = length_factors(layout, config.arena_size / side).numpy()
 
     def act(observations: np.ndarray) -> np.ndarray:
-        obs = np.array(observations, dtype=np.float32)
-        obs[..., columns] = np.clip(obs[..., columns] * factor, -1.0, 1.0)
-        return policy(obs)
+        return policy(np.clip(np.asarray(observations, dtype=np.float32) * factors, -1.0, 1.0))
 
     return act
 

@@ -85,7 +85,7 @@ class EntityEncoder(nn.Module):
         return self.own(obs[..., self.own_index]), tokens, extended[..., self.visible_index] > 0.5
 
 
-def length_columns(layout: ObservationLayout, factor: float) -> th.Tensor:
+def length_factors(layout: ObservationLayout, factor: float) -> th.Tensor:
     """A ``(layout.size,)`` vector that is ``factor`` at the observation's lengths (walls' distances;
     targets', teammates' and obstacles' dx, dy and distance; obstacles' radius) and 1 elsewhere."""
     scale = th.ones(layout.size)
@@ -125,7 +125,7 @@ class GCMSAActor(nn.Module):
         self.on_path, self.sampling = on_path, sampling
         self.encoder = EntityEncoder(layout, embed_dim)
         self.length_scale = length_scale
-        self.register_buffer("observation_scale", length_columns(layout, length_scale), persistent=False)
+        self.register_buffer("length_factors", length_factors(layout, length_scale), persistent=False)
         self.targets, self.distance_column = layout.targets, layout.field_index("targets", "distance")
         self.nearest_target_only = nearest_target_only and layout.targets.count > 1
         self.attention = SoftAttention(embed_dim, embed_dim, embed_dim, n_heads)
@@ -134,7 +134,7 @@ class GCMSAActor(nn.Module):
 
     def forward(self, obs: th.Tensor, extras: bool = True) -> ActorOutput:
         """Actions, and with ``extras`` the local cognition and attention entropy (targets skip them)."""
-        seen = obs if self.length_scale == 1.0 else (obs * self.observation_scale).clamp(-1.0, 1.0)
+        seen = obs if self.length_scale == 1.0 else (obs * self.length_factors).clamp(-1.0, 1.0)
         own, tokens, mask = self.encoder(seen)
         if self.nearest_target_only:
             mask = self._nearest_target(obs, mask)  # on the unclipped distances
