@@ -20,6 +20,8 @@ target at a time is worth to an actor, and whether the team must agree on it, no
 last two rules read every UAV's position. ``--observe-as 2500`` adds, for each setting, rows where
 the observations are put in the units of a 2500 m arena (every length over 2500 m instead of over
 the arena's side, clipped to [-1, 1]): what the actor's mismatch of scale costs it in a larger arena.
+``--heldout`` plays the held-out episodes of ``sb3-roundup evaluate`` and ``compare`` instead of
+the training-time evaluations' (which pick a run's ``best_model.zip``).
 
 Used in docs/results.md ("roundup-6v2").
 """
@@ -38,7 +40,7 @@ from sb3_roundup.env.config import SCENARIOS, make_config
 from sb3_roundup.env.core import RoundupCore
 from sb3_roundup.env.observation import ObservationLayout
 from sb3_roundup.env.scripted import ScriptedController
-from sb3_roundup.evaluation import model_policy
+from sb3_roundup.evaluation import HELDOUT_SEED, model_policy
 from sb3_roundup.policies.gcmsa import length_factors
 from sb3_roundup.zoo.callbacks import EVAL_SEED
 from sb3_roundup.zoo.models import load_saved
@@ -89,11 +91,11 @@ def observed_as(config, policy, side: float):
     return act
 
 
-def catches(config, policy, episodes: int) -> tuple[np.ndarray, float, np.ndarray]:
+def catches(config, policy, episodes: int, seed: int = EVAL_SEED) -> tuple[np.ndarray, float, np.ndarray]:
     """Targets caught per episode ``(E,)``, the mean step of the first catch (NaN if none), and the
     step at which the team first knew its first, second, ... target ``(E, M)`` (NaN: never)."""
     core = RoundupCore(config, episodes)
-    core.reset_arenas(range(episodes), seeds=[EVAL_SEED + k for k in range(episodes)])
+    core.reset_arenas(range(episodes), seeds=[seed + k for k in range(episodes)])
     running = np.ones(episodes, dtype=bool)
     caught = np.zeros(episodes, dtype=int)
     first = np.full(episodes, np.nan)
@@ -121,9 +123,9 @@ def found(known_at: np.ndarray) -> str:
     return " / ".join(cells)
 
 
-def row(env_id: str, overrides: dict, label: str, config, policy, episodes: int) -> str:
-    """One table row: ``policy`` playing ``episodes`` episodes of ``config``."""
-    caught, first, known_at = catches(config, policy, episodes)
+def row(env_id: str, overrides: dict, label: str, config, policy, episodes: int, seed: int = EVAL_SEED) -> str:
+    """One table row: ``policy`` playing ``episodes`` episodes of ``config`` (episode k seeded ``seed + k``)."""
+    caught, first, known_at = catches(config, policy, episodes, seed)
     shares = np.bincount(caught, minlength=config.n_targets + 1) / episodes
     return (
         f"| {env_id} | {json.dumps(overrides)} | {label} | "
@@ -137,6 +139,9 @@ def main() -> None:
     parser.add_argument("--env", nargs="+", default=["roundup-6v2"], choices=sorted(SCENARIOS))
     parser.add_argument("--env-kwargs", nargs="+", default=["{}"], help="RoundupConfig overrides as JSON, one setting each")
     parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument(
+        "--heldout", action="store_true", help="play the held-out episodes of evaluate and compare, not the training-time ones"
+    )
     parser.add_argument("--scripted", action="store_true", help="add the scripted controller's row for each setting")
     parser.add_argument(
         "--observe-as", type=float, metavar="SIDE", help="add rows with the observations in a SIDE-metre arena's units"
@@ -145,13 +150,15 @@ def main() -> None:
         "--focus", nargs="*", default=[], choices=FOCUS_RULES, help="add rows with one target shown to each UAV"
     )
     args = parser.parse_args()
+    seed = HELDOUT_SEED if args.heldout else EVAL_SEED
     source = load_saved(GCMSA, Path(args.source), "source")
     kwargs = {
         k: source.policy_kwargs[k]
         for k in ("embed_dim", "n_heads", "net_arch", "latent_dim", "nearest_target_only", "length_scale")
         if k in source.policy_kwargs
     }
-    print(f"actor of {args.source} ({source.num_timesteps:,} agent-steps), {args.episodes} episodes per row")
+    episodes = f"{args.episodes} {'held-out ' if args.heldout else ''}episodes per row (episode k seeded {seed:,} + k)"
+    print(f"actor of {args.source} ({source.num_timesteps:,} agent-steps), {episodes}")
     print(
         "| preset | overrides | caught targets | share of episodes catching 0 / 1 / ... | success | first catch (step) "
         "| 1st / 2nd / ... target found: share of episodes (median step) |"
@@ -165,21 +172,22 @@ def main() -> None:
             model.policy.set_training_mode(False)
             for observe in (False, True):
                 config = make_config(env_id, **overrides, observe_caught_targets=observe)
-                print(row(env_id, overrides, "shown" if observe else "hidden", config, model_policy(model), args.episodes))
+                label = "shown" if observe else "hidden"
+                print(row(env_id, overrides, label, config, model_policy(model), args.episodes, seed))
             config = make_config(env_id, **overrides)
             for rule in args.focus:
                 policy = show_one_target(config, model_policy(model), rule)
-                print(row(env_id, overrides, f"hidden, one target shown ({rule})", config, policy, args.episodes))
+                print(row(env_id, overrides, f"hidden, one target shown ({rule})", config, policy, args.episodes, seed))
             if args.observe_as:
                 as_side = f"in {args.observe_as:.0f} m units"
                 policy = observed_as(config, model_policy(model), args.observe_as)
-                print(row(env_id, overrides, f"hidden, {as_side}", config, policy, args.episodes))
+                print(row(env_id, overrides, f"hidden, {as_side}", config, policy, args.episodes, seed))
                 for rule in args.focus:
                     policy = show_one_target(config, observed_as(config, model_policy(model), args.observe_as), rule)
                     label = f"hidden, {as_side}, one target shown ({rule})"
-                    print(row(env_id, overrides, label, config, policy, args.episodes))
+                    print(row(env_id, overrides, label, config, policy, args.episodes, seed))
             if args.scripted:
-                print(row(env_id, overrides, "scripted controller", config, ScriptedController(config), args.episodes))
+                print(row(env_id, overrides, "scripted controller", config, ScriptedController(config), args.episodes, seed))
 
 
 if __name__ == "__main__":
