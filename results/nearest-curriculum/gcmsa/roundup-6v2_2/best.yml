@@ -1,0 +1,2 @@
+success_rate: 0.36
+timesteps: 180000
