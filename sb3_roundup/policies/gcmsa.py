@@ -85,15 +85,20 @@ class EntityEncoder(nn.Module):
         return self.own(obs[..., self.own_index]), tokens, extended[..., self.visible_index] > 0.5
 
 
+#: The observation's fields that are lengths over the arena's side (the own x, y are positions in it).
+LENGTH_FIELDS = frozenset({"west", "east", "south", "north", "dx", "dy", "distance", "surface_distance", "radius"})
+
+
 def length_factors(layout: ObservationLayout, factor: float) -> th.Tensor:
     """A ``(layout.size,)`` vector that is ``factor`` at the observation's lengths (walls' distances;
     targets', teammates' and obstacles' dx, dy and distance; obstacles' radius) and 1 elsewhere."""
     scale = th.ones(layout.size)
-    leading = {"walls": 4, "targets": 3, "teammates": 3, "obstacles": 4}  # the block's first fields that are lengths
     for block in layout.blocks:
-        for token in range(block.count if block.name in leading else 0):
-            start = block.start + token * block.width
-            scale[start : start + leading[block.name]] = factor
+        if block.name == "own":
+            continue
+        for column, name in enumerate(block.fields):
+            if name in LENGTH_FIELDS:
+                scale[block.start + column : block.stop : block.width] = factor
     return scale
 
 

@@ -10,7 +10,7 @@ of episodes; the evaluation is always on the preset itself.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from sb3_roundup.env.config import make_config
@@ -69,6 +69,14 @@ SCALED_NEAREST_TARGET_POLICY = (
     "dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True, length_scale=1.6)"
 )
 
+# 500 episodes on roundup-4v1 (no change there: one target), then 1500 on the preset with the actor
+# attending to its nearest known target only, anchored (0.3) to stage 1's actions: the shipped 4v1
+# actor with the option doubled its zero-shot success on roundup-6v2 (0.32 against 0.16) and
+# fine-tuned so reached 0.40 / 0.38 (docs/results.md, "Two targets at once").
+_NEAREST_TARGET = Curriculum(
+    "gcmsa", "roundup-4v1", 0.25, 6000, actor_anchor=0.3, hyperparams={"policy_kwargs": NEAREST_TARGET_POLICY}
+)
+
 CURRICULA: dict[str, Curriculum] = {
     # A quarter of the episodes on roundup-4v1 (500 of 2000: 400,000 agent-steps, where GCMSA's
     # recipe solves 4v1), then the rest on the preset, where GCMSA from scratch learns nothing on
@@ -82,33 +90,17 @@ CURRICULA: dict[str, Curriculum] = {
     "gcmsa-rehearsal": Curriculum(
         "gcmsa", "roundup-4v1", 0.25, 3000, actor_anchor=0.3, rehearsal={"arena_size": 2500.0}, rehearsal_share=0.25
     ),
-    # 500 episodes on roundup-4v1 (no change there: one target), then 1500 on the preset with the
-    # actor attending to its nearest known target only, anchored (0.3) to stage 1's actions: the
-    # shipped 4v1 actor with the option doubled its zero-shot success on roundup-6v2 (0.32 against
-    # 0.16) and fine-tuned so reached 0.40 / 0.38 (docs/results.md, "Two targets at once").
-    "gcmsa-nearest-target": Curriculum(
-        "gcmsa", "roundup-4v1", 0.25, 6000, actor_anchor=0.3, hyperparams={"policy_kwargs": NEAREST_TARGET_POLICY}
-    ),
-    # The same with stage 2's actor reading the 4 km presets' lengths in a 2.5 km arena's units
+    "gcmsa-nearest-target": _NEAREST_TARGET,
+    # gcmsa-nearest-target with stage 2's actor reading the 4 km presets' lengths in a 2.5 km arena's units
     # (length_scale 1.6): stage 1's actor then sees the capture ring and its pursuit at the sizes it
     # learnt them; unchanged, the shipped 4v1 actor so scored 0.55 on roundup-6v2 against 0.39
     # (docs/results.md, "The arena's scale"). Not yet trained.
-    "gcmsa-nearest-target-scaled": Curriculum(
-        "gcmsa", "roundup-4v1", 0.25, 6000, actor_anchor=0.3, hyperparams={"policy_kwargs": SCALED_NEAREST_TARGET_POLICY}
-    ),
-    # The same with stage 1 in the two-target presets' 4 km arena, where the one-target actors of
+    "gcmsa-nearest-target-scaled": replace(_NEAREST_TARGET, hyperparams={"policy_kwargs": SCALED_NEAREST_TARGET_POLICY}),
+    # gcmsa-nearest-target with stage 1 in the two-target presets' 4 km arena, where the one-target actors of
     # the 2.5 km arena find and round up their target far less often than the scripted controller
     # (docs/results.md, "What is left is the 4 km arena"). Under test.
-    "gcmsa-nearest-target-open": Curriculum(
-        "gcmsa",
-        "roundup-4v1",
-        0.25,
-        6000,
-        actor_anchor=0.3,
-        hyperparams={"policy_kwargs": NEAREST_TARGET_POLICY},
-        first_env_kwargs={"arena_size": 4000.0},
-    ),
-    # The same with the consistency terms off in every stage (alpha = lambda = beta = 0): roundup-3v1
+    "gcmsa-nearest-target-open": replace(_NEAREST_TARGET, first_env_kwargs={"arena_size": 4000.0}),
+    # gcmsa-rehearsal with the consistency terms off in every stage (alpha = lambda = beta = 0): roundup-3v1
     # actors trained without them carried over to roundup-6v2's 4 km arena twice as well as GCMSA's
     # (docs/results.md, "Is the goal consistency in the way on two targets?").
     "gcmsa-rehearsal-no-consistency": Curriculum(
