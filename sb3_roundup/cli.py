@@ -322,7 +322,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--env", choices=sorted(SCENARIOS), help=f"scenario (default {DEFAULT_SCENARIO}; with --resume, the run's own)"
     )
-    p.add_argument("-n", "--n-timesteps", type=int, help="agent-steps to train (default: the hyperparameter file's)")
+    p.add_argument(
+        "-n",
+        "--n-timesteps",
+        type=int,
+        help="agent-steps to train (default: the hyperparameter file's); 0 with --init-actor: a zero-shot transfer",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the model and of the training arenas")
     p.add_argument("-f", "--log-folder", default="logs", help="runs go to LOG_FOLDER/ALGO/ENV_N (default logs)")
     p.add_argument("-params", "--hyperparams", nargs="+", metavar="KEY:VALUE", help="override hyperparameters")

@@ -187,6 +187,40 @@ def test_init_actor_and_trained_agent_exclude_each_other():
         TrainArgs(algo="gcmsa", env="roundup-6v2", init_actor="a.zip", trained_agent="b.zip")
 
 
+def test_only_a_run_with_an_actor_to_start_from_may_train_nothing():
+    with pytest.raises(ValueError, match=r"--n-timesteps=0 is invalid: must be >= 1, or 0 with --init-actor"):
+        TrainArgs(algo="gcmsa", env="roundup-6v2", n_timesteps=0)
+    with pytest.raises(ValueError, match=r"--n-timesteps=-5 is invalid"):
+        TrainArgs(algo="gcmsa", env="roundup-6v2", n_timesteps=-5, init_actor="a.zip")
+
+
+def test_a_zero_shot_curriculum_evaluates_stage_ones_actor_on_the_preset_untrained(tmp_path, monkeypatch):
+    from sb3_roundup.zoo.compare import compare
+
+    options = "dict(nearest_target_only=True, length_scale=1.6)"
+    zero_shot = Curriculum("gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": options})
+    monkeypatch.setitem(CURRICULA, "zero-shot", zero_shot)
+    assert stage_budgets(CURRICULA["gcmsa-zero-shot-scaled"], "roundup-8v2") == (1_600_000, 0)  # 4v1's whole recipe
+    # A held-out record without the model does not make a stage 1: a later stage needs its actor.
+    kept = tmp_path / "gcmsa" / "roundup-4v1_1"
+    (kept / "roundup-4v1").mkdir(parents=True)
+    (kept / "heldout.json").write_text("{}")
+    stored = {"seed": 0, "n_timesteps": 1600, "hyperparams": {}, "env_kwargs": {}, "trained_agent": None}
+    (kept / "roundup-4v1" / "args.yml").write_text(yaml.safe_dump(stored))
+    # 2 episodes of roundup-6v2: both on roundup-4v1 (1,600 agent-steps), none on the preset.
+    _, results = compare(["zero-shot"], "roundup-6v2", 1, 2400, tmp_path, n_episodes=2, verbose=0)
+    first, second = tmp_path / "gcmsa" / "roundup-4v1_2", tmp_path / "gcmsa" / "roundup-6v2_1"
+    assert results[0].runs == [str(second)]
+    args = yaml.safe_load((second / "roundup-6v2" / "args.yml").read_text())
+    assert args["n_timesteps"] == 0 and args["init_actor"] == str(first / "roundup-4v1.zip")
+    source = GCMSA.load(first / "roundup-4v1.zip")
+    target = GCMSA.load(second / "roundup-6v2.zip")
+    assert target.num_timesteps == 0 and target.policy.length_scale == 1.6 and target.policy.nearest_target_only
+    for key, value in source.actor.state_dict().items():
+        assert th.equal(target.actor.state_dict()[key], value), key
+    assert list(results[0].curves[0]["timesteps"]) == [0]  # evaluated once, as transferred
+
+
 def test_a_curriculum_keeps_the_presets_budget_in_episodes():
     curriculum = CURRICULA["gcmsa-curriculum"]
     # 2000 episodes: 500 of 200 steps x 4 UAVs on roundup-4v1, then 1500 of 200 x 6 (or x 8).

@@ -72,13 +72,18 @@ def finished_run(
     init_actor: Path | None = None,
     env_kwargs: dict[str, Any] | None = None,
     continued_from: Path | None = None,
+    with_model: bool = False,
 ) -> Path | None:
     """A finished run of the same configuration (algo, env, seed, budget, the same ``-params``
     overrides, ``--init-actor`` and ``--env-kwargs``, by default none, and by default not a
-    ``--trained-agent`` run, or one that continued a model of the run folder ``continued_from``), to reuse."""
+    ``--trained-agent`` run, or one that continued a model of the run folder ``continued_from``), to reuse.
+
+    :param with_model: only a run whose final model is still there (one a later stage starts
+        from); otherwise its held-out record will do."""
     for run in sorted(run_folders(log_folder, algo, env_id).values()):
         args_file = run / env_id / "args.yml"
-        if not ((run / f"{env_id}.zip").exists() or (run / HELDOUT_RECORD).exists()) or not args_file.exists():
+        kept = (run / f"{env_id}.zip").exists() or (not with_model and (run / HELDOUT_RECORD).exists())
+        if not kept or not args_file.exists():
             continue
         args = yaml.safe_load(args_file.read_text())
         if not (run / HELDOUT_RECORD).exists() and _stopped_early(run / env_id / "sessions.yml", args["n_timesteps"]):
@@ -265,7 +270,9 @@ def _curriculum_run(
         return train(TrainArgs(algo, env, steps, seed, str(log_folder), eval_freq=frequency, verbose=verbose, **args))
 
     stage_one, first_kwargs = curriculum.stage_one_hyperparams(), curriculum.first_env_kwargs or {}
-    found = finished_run(log_folder, algo, curriculum.first_env, seed, budgets[0], stage_one, env_kwargs=first_kwargs)
+    found = finished_run(
+        log_folder, algo, curriculum.first_env, seed, budgets[0], stage_one, env_kwargs=first_kwargs, with_model=True
+    )
     first = stage(curriculum.first_env, budgets[0], found, hyperparams=stage_one, env_kwargs=dict(first_kwargs))
     init_actor = first / f"{curriculum.first_env}.zip"
     found = finished_run(log_folder, algo, env_id, seed, budgets[1], stage_two, init_actor, rehearsal)

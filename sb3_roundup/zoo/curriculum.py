@@ -21,7 +21,8 @@ from sb3_roundup.zoo.hyperparams import build_experiment
 class Curriculum:
     """:param algo: the algorithm of both stages.
     :param first_env: stage 1's preset.
-    :param first_share: the share of the preset's episodes that stage 1 plays.
+    :param first_share: the share of the preset's episodes that stage 1 plays; at 1, stage 2 trains
+        nothing (a zero-shot transfer: stage 1's actor in a model of the preset, evaluated there).
     :param critic_warmup: stage 2's gradient steps that train only the fresh critic under the
         transferred actor.
     :param actor_anchor: stage 2's weight of the distance from the transferred actor's actions in
@@ -96,6 +97,13 @@ CURRICULA: dict[str, Curriculum] = {
     # learnt them; unchanged, the shipped 4v1 actor so scored 0.55 on roundup-6v2 against 0.39
     # (docs/results.md, "The arena's scale"). Not yet trained.
     "gcmsa-nearest-target-scaled": replace(_NEAREST_TARGET, hyperparams={"policy_kwargs": SCALED_NEAREST_TARGET_POLICY}),
+    # All 2000 episodes on roundup-4v1 (1.6M agent-steps: GCMSA's 4v1 recipe), none on the preset:
+    # stage 1's actor as it is, attending to its nearest target and reading the 4 km arena in a 2.5 km
+    # arena's units. The shipped 4v1 actor so rounds up both targets of roundup-6v2 / 8v2 in 0.62 /
+    # 0.59 of the held-out episodes (docs/results.md, "The arena's scale").
+    "gcmsa-zero-shot-scaled": Curriculum(
+        "gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": SCALED_NEAREST_TARGET_POLICY}
+    ),
     # gcmsa-nearest-target with stage 1 in the two-target presets' 4 km arena, where the one-target actors of
     # the 2.5 km arena find and round up their target far less often than the scripted controller
     # (docs/results.md, "What is left is the 4 km arena"). Under test.

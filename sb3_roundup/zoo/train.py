@@ -84,8 +84,11 @@ class TrainArgs:
             value = getattr(self, name)
             if not isinstance(value, int) or value < low:
                 raise ValueError(f"--{name.replace('_', '-')}={value!r} is invalid: must be an integer >= {low}")
-        if self.n_timesteps is not None and self.n_timesteps < 1:
-            raise ValueError(f"--n-timesteps={self.n_timesteps} is invalid: must be >= 1")
+        if self.n_timesteps is not None and self.n_timesteps < (0 if self.init_actor else 1):
+            raise ValueError(
+                f"--n-timesteps={self.n_timesteps} is invalid: must be >= 1, or 0 with --init-actor "
+                "(a zero-shot run: the transferred actor saved and evaluated on the preset, nothing trained)"
+            )
         if self.init_actor and self.trained_agent:
             raise ValueError("--init-actor and --trained-agent exclude each other: the trained agent brings its own actor")
 
@@ -340,15 +343,14 @@ def _learn(
         folder / "checkpoints", args.save_freq, args.save_replay_buffer, verbose=args.verbose, on_save=record.write
     )
     try:
-        if remaining > 0:
-            with sigterm_as_interrupt():
-                model.learn(
-                    remaining,
-                    callback=CallbackList([evaluation, checkpoint, TrainingLogCallback(folder / f"{session}.progress.csv")]),
-                    reset_num_timesteps=reset,
-                    progress_bar=args.progress,
-                    tb_log_name=f"{args.algo}_{args.env}",
-                )
+        with sigterm_as_interrupt():  # (with nothing to train, learn still sets the callbacks up)
+            model.learn(
+                max(remaining, 0),
+                callback=CallbackList([evaluation, checkpoint, TrainingLogCallback(folder / f"{session}.progress.csv")]),
+                reset_num_timesteps=reset,
+                progress_bar=args.progress,
+                tb_log_name=f"{args.algo}_{args.env}",
+            )
     except KeyboardInterrupt:
         print(f"\ninterrupted at {model.num_timesteps:,} agent-steps: saving the model and a checkpoint", flush=True)
         save_model(model, folder / f"{args.env}.zip")

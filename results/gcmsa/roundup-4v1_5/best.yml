@@ -1,2 +1,0 @@
-success_rate: 0.14
-timesteps: 160000
