@@ -51,7 +51,7 @@ def test_a_shipped_gcmsa_acts_on_its_goal_cognition(env_id):
     actor = model.actor.train(False)
     with th.no_grad():
         obs = th.as_tensor(obs, dtype=th.float32)
-        own, _, _ = actor.encoder(obs)
+        own, _, _ = actor.encoder(actor.seen(obs))  # (the lengths as the actor reads them)
         latent = actor(obs).cognition.mean
         actions = actor(obs, extras=False).actions
         assert th.allclose(actions, actor.act(own, latent), atol=1e-6)

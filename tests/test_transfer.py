@@ -12,6 +12,7 @@ import yaml
 
 from sb3_roundup import GCMSA, MADDPG, make_vec_env
 from sb3_roundup.policies.gcmsa import GCMSAActor
+from sb3_roundup.zoo import shipped
 from sb3_roundup.zoo.compare import finished_run
 from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum, stage_budgets
 from sb3_roundup.zoo.hyperparams import build_experiment
@@ -327,7 +328,7 @@ def test_compare_reuses_a_rehearsal_and_its_continuation_only_with_the_same_sett
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_200_000) == plain
 
 
-def test_the_card_of_a_stage_2_model_names_its_first_stage(tmp_path):
+def test_the_card_and_benchmark_row_of_a_stage_2_model_count_its_first_stage(tmp_path, monkeypatch):
     first = tmp_path / "gcmsa" / "roundup-4v1_1"
     (first / "roundup-4v1").mkdir(parents=True)
     (first / "roundup-4v1" / "args.yml").write_text(yaml.safe_dump({"env": "roundup-4v1", "n_timesteps": 400_000, "seed": 2}))
@@ -353,3 +354,7 @@ def test_the_card_of_a_stage_2_model_names_its_first_stage(tmp_path):
         f"| actor started from | `{first / 'roundup-4v1.zip'}` (400,000 agent-steps on roundup-4v1, seed 2, 15.0 min); "
         "the critic started fresh (`--init-actor`) |" in card
     )
+    monkeypatch.setattr(shipped, "shipped_models", lambda: [("gcmsa", "roundup-6v2")])
+    monkeypatch.setattr(shipped, "shipped_evaluation", lambda algo, env_id: summary)
+    row = shipped.write_benchmark(tmp_path / "benchmark.md").read_text().splitlines()[-1]
+    assert row.endswith("| 1,800,000 + 400,000 on roundup-4v1 | 100 | 105.0 |")  # steps and minutes of both stages

@@ -139,8 +139,7 @@ class GCMSAActor(nn.Module):
 
     def forward(self, obs: th.Tensor, extras: bool = True) -> ActorOutput:
         """Actions, and with ``extras`` the local cognition and attention entropy (targets skip them)."""
-        seen = obs if self.length_scale == 1.0 else (obs * self.length_factors).clamp(-1.0, 1.0)
-        own, tokens, mask = self.encoder(seen)
+        own, tokens, mask = self.encoder(self.seen(obs))
         if self.nearest_target_only:
             mask = self._nearest_target(obs, mask)  # on the unclipped distances
         context, weights = self.attention(own.unsqueeze(-2), tokens, mask.unsqueeze(-2))
@@ -154,6 +153,10 @@ class GCMSAActor(nn.Module):
         preactivation = self.mip[0](head_input)
         actions = self.mip[1](preactivation)
         return ActorOutput(actions, cognition, attention_entropy(weights), preactivation) if extras else ActorOutput(actions)
+
+    def seen(self, obs: th.Tensor) -> th.Tensor:
+        """The observation as the encoder reads it: with ``length_scale``, every length times it, clipped to [-1, 1]."""
+        return obs if self.length_scale == 1.0 else (obs * self.length_factors).clamp(-1.0, 1.0)
 
     def _nearest_target(self, obs: th.Tensor, mask: th.Tensor) -> th.Tensor:
         """``mask`` with every visible target but the nearest one (the first, on a tie) masked out."""

@@ -255,9 +255,14 @@ def write_benchmark(path: str | Path | None = None) -> Path:
         if e is None:
             continue
         lo, hi = e["success_ci95"]
+        steps, seconds = f"{e['n_timesteps']:,}", e["wall_seconds"]
+        stage = e.get("init_actor") or {}
+        if "env" in stage:  # a curriculum's model: its first stage's training counts too
+            steps += f" + {stage['n_timesteps']:,} on {stage['env']}"
+            seconds += stage["wall_seconds"]
         lines.append(
             f"| {algo} | {env_id} | {e['success_rate']:.2f} ({lo:.2f}-{hi:.2f}) | {e['mean_team_reward']:.1f} +- "
-            f"{e['std_team_reward']:.1f} | {e['n_timesteps']:,} | {e['episodes']} | {e['wall_seconds'] / 60:.1f} |"
+            f"{e['std_team_reward']:.1f} | {steps} | {e['episodes']} | {seconds / 60:.1f} |"
         )
     with atomic_file(path, mode="w") as file:
         file.write("\n".join(lines) + "\n")

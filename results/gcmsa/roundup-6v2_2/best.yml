@@ -1,0 +1,2 @@
+success_rate: 0.54
+timesteps: 0

@@ -1,0 +1,44 @@
+hyperparams:
+  policy: MlpPolicy
+  n_envs: 8
+  learning_rate: 0.001955
+  learning_starts: 5000
+  batch_size: 512
+  gamma: 0.98
+  tau: 0.01
+  alpha: 0.5
+  lambda_scd: 0.2
+  beta: 0.8
+  policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True,
+    length_scale=1.6)
+  n_timesteps: 3200000.0
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.187
+  critic_warmup: 0
+args:
+  algo: gcmsa
+  env: roundup-8v2
+  n_timesteps: 0
+  seed: 2
+  log_folder: results
+  hyperparams:
+    critic_warmup: 0
+    policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True,
+      length_scale=1.6)
+  env_kwargs: {}
+  hyperparams_folder: null
+  eval_freq: 1
+  eval_episodes: 50
+  n_eval_envs: 50
+  save_freq: 50000
+  save_replay_buffer: true
+  trained_agent: null
+  init_actor: results/gcmsa/roundup-4v1_6/roundup-4v1.zip
+  tensorboard_log: null
+  progress: false
+  device: cpu
+  torch_threads: 1
+  verbose: 1
+  uuid: false
