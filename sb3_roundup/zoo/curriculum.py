@@ -99,8 +99,8 @@ CURRICULA: dict[str, Curriculum] = {
     "gcmsa-nearest-target-scaled": replace(_NEAREST_TARGET, hyperparams={"policy_kwargs": SCALED_NEAREST_TARGET_POLICY}),
     # All 2000 episodes on roundup-4v1 (1.6M agent-steps: GCMSA's 4v1 recipe), none on the preset:
     # stage 1's actor as it is, attending to its nearest target and reading the 4 km arena in a 2.5 km
-    # arena's units. The shipped 4v1 actor so rounds up both targets of roundup-6v2 / 8v2 in 0.62 /
-    # 0.59 of the held-out episodes (docs/results.md, "The arena's scale").
+    # arena's units: over three seeds it so rounds up both targets in 0.54 / 0.63 of roundup-6v2's /
+    # 8v2's held-out episodes (docs/results.md, "The zero-shot transfer as a recipe").
     "gcmsa-zero-shot-scaled": Curriculum(
         "gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": SCALED_NEAREST_TARGET_POLICY}
     ),
