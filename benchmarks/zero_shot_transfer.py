@@ -20,7 +20,10 @@ target at a time is worth to an actor, and whether the team must agree on it, no
 last two rules read every UAV's position. ``--observe-as 2500`` adds, for each setting, rows where
 the observations are put in the units of a 2500 m arena (every length over 2500 m instead of over
 the arena's side, clipped to [-1, 1]): what the actor's mismatch of scale costs it in a larger arena.
-``--heldout`` plays the held-out episodes of ``sb3-roundup evaluate`` and ``compare`` instead of
+``--actor-options`` adds, for each setting, rows played by the actor built with GCMSA's actor
+options (``nearest_target_only``, ``length_scale``, ``nearest_teammates``) as ``compare``'s
+curricula build it, one row per JSON dict. ``--heldout`` plays the held-out episodes of
+``sb3-roundup evaluate`` and ``compare`` instead of
 the training-time evaluations' (which pick a run's ``best_model.zip``).
 
 Used in docs/results.md ("roundup-6v2").
@@ -133,6 +136,15 @@ def row(env_id: str, overrides: dict, label: str, config, policy, episodes: int,
     )
 
 
+def transferred(source: str, env_id: str, overrides: dict, policy_kwargs: dict) -> GCMSA:
+    """A GCMSA model of ``env_id`` (with ``overrides``) acting with ``source``'s actor, built with ``policy_kwargs``."""
+    # One model per setting: an override of a count (n_uavs, n_targets) changes the observation size.
+    model = GCMSA("MlpPolicy", make_vec_env(env_id, 1, **overrides), device="cpu", policy_kwargs=policy_kwargs)
+    transfer_actor(model, source)
+    model.policy.set_training_mode(False)
+    return model
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("source", help="a saved GCMSA model (.zip) whose actor is carried over")
@@ -149,12 +161,15 @@ def main() -> None:
     parser.add_argument(
         "--focus", nargs="*", default=[], choices=FOCUS_RULES, help="add rows with one target shown to each UAV"
     )
+    parser.add_argument(
+        "--actor-options", nargs="*", default=[], metavar="JSON", help="add rows played with these GCMSA actor options"
+    )
     args = parser.parse_args()
     seed = HELDOUT_SEED if args.heldout else EVAL_SEED
     source = load_saved(GCMSA, Path(args.source), "source")
     kwargs = {
         k: source.policy_kwargs[k]
-        for k in ("embed_dim", "n_heads", "net_arch", "latent_dim", "nearest_target_only", "length_scale")
+        for k in ("embed_dim", "n_heads", "net_arch", "latent_dim", "nearest_target_only", "length_scale", "nearest_teammates")
         if k in source.policy_kwargs
     }
     episodes = f"{args.episodes} {'held-out ' if args.heldout else ''}episodes per row (episode k seeded {seed:,} + k)"
@@ -166,10 +181,7 @@ def main() -> None:
     print("|---|---|---|---|---:|---:|---|")
     for env_id in args.env:
         for overrides in map(json.loads, args.env_kwargs):
-            # One model per setting: an override of a count (n_uavs, n_targets) changes the observation size.
-            model = GCMSA("MlpPolicy", make_vec_env(env_id, 1, **overrides), device="cpu", policy_kwargs=kwargs)
-            transfer_actor(model, args.source)
-            model.policy.set_training_mode(False)
+            model = transferred(args.source, env_id, overrides, kwargs)
             for observe in (False, True):
                 config = make_config(env_id, **overrides, observe_caught_targets=observe)
                 label = "shown" if observe else "hidden"
@@ -186,6 +198,9 @@ def main() -> None:
                     policy = show_one_target(config, observed_as(config, model_policy(model), args.observe_as), rule)
                     label = f"hidden, {as_side}, one target shown ({rule})"
                     print(row(env_id, overrides, label, config, policy, args.episodes, seed))
+            for options in args.actor_options:
+                optioned = model_policy(transferred(args.source, env_id, overrides, kwargs | json.loads(options)))
+                print(row(env_id, overrides, f"hidden, actor options {options}", config, optioned, args.episodes, seed))
             if args.scripted:
                 print(row(env_id, overrides, "scripted controller", config, ScriptedController(config), args.episodes, seed))
 

@@ -11,6 +11,7 @@ import torch.nn.functional as F
 import yaml
 
 from sb3_roundup import GCMSA, MADDPG, make_vec_env
+from sb3_roundup.env.observation import ObservationLayout
 from sb3_roundup.policies.gcmsa import GCMSAActor
 from sb3_roundup.zoo import shipped
 from sb3_roundup.zoo.compare import finished_run
@@ -108,6 +109,40 @@ def test_length_scale_shows_the_actor_its_lengths_in_a_smaller_arenas_units(tmp_
     assert GCMSA.load(saved_path).actor.length_scale == 1.6
     with pytest.raises(ValueError, match="length_scale=0.0 is invalid: must be > 0"):
         GCMSA("MlpPolicy", env, policy_kwargs=dict(length_scale=0.0), **SHORT)
+
+
+def test_nearest_teammates_acts_as_if_only_the_nearest_teammates_were_there(tmp_path):
+    _, path = saved(GCMSA, "roundup-4v1", tmp_path)
+    env = make_vec_env("roundup-6v2", n_envs=2, seed=0, max_steps=20)
+    three = GCMSA("MlpPolicy", env, seed=1, policy_kwargs=dict(nearest_teammates=3), **SHORT)
+    transfer_actor(three, path)  # no weight of its own
+    layout = three.obs_layout
+    obs = th.as_tensor(env.reset()).reshape(12, -1).clone()
+    distance = layout.field_index("teammates", "distance")
+    mates = layout.teammates.take(obs)  # a view: (12, 5, 5)
+    mates[:, :, distance] = th.tensor([0.30, 0.05, 0.20, 0.10, 0.40])  # nearest: teammates 1, 3, 2
+    # By hand: the same weights on a 4-UAV layout that holds only those three teammates.
+    small = ObservationLayout.build(4, 2, layout.obstacles.count)
+    kept = [layout.own, layout.walls, layout.targets]
+    parts = [obs[..., block.start : block.stop] for block in kept]
+    parts += [mates[:, [1, 2, 3]].reshape(12, -1), obs[..., layout.obstacles.start : layout.obstacles.stop]]
+    p = three.policy
+    reference = GCMSAActor(small, 1, p.embed_dim, p.n_heads, p.net_arch, p.latent_dim)
+    reference.load_state_dict(three.actor.state_dict())
+    with th.no_grad():
+        got = three.actor(obs, extras=False).actions
+        np.testing.assert_allclose(got.numpy(), reference(th.cat(parts, dim=-1), extras=False).actions.numpy(), atol=1e-6)
+        moved = obs.clone()
+        layout.teammates.take(moved)[:, 4, :2] = -0.5  # a teammate left out, moved but still the farthest
+        np.testing.assert_array_equal(three.actor(moved, extras=False).actions.numpy(), got.numpy())
+        layout.teammates.take(moved)[:, 4, distance] = 0.01  # now the nearest: it is seen
+        assert not th.allclose(three.actor(moved, extras=False).actions, got)
+    three.save(tmp_path / "three.zip")
+    assert GCMSA.load(tmp_path / "three.zip").actor.nearest_teammates == 3
+    # As many as there are, or more: every teammate is seen, as without the option.
+    assert GCMSA("MlpPolicy", env, policy_kwargs=dict(nearest_teammates=5), **SHORT).actor.nearest_teammates is None
+    with pytest.raises(ValueError, match=r"nearest_teammates=0 is invalid: must be None \(all\) or an integer >= 1"):
+        GCMSA("MlpPolicy", env, policy_kwargs=dict(nearest_teammates=0), **SHORT)
 
 
 def test_an_actor_that_does_not_fit_is_refused_with_the_reason(tmp_path):

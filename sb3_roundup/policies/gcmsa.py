@@ -18,6 +18,10 @@ Actor, the local perspective (Eq. 20-22, Fig. 6):
   the other targets masked as if unknown. A soft attention over two targets blends them, and an
   actor trained on one target then steers between two (docs/results.md, "Two targets at once");
   the teammates and obstacles are attended as before.
+* Optional (``nearest_teammates``, all by default): the MSA sees only the k nearest teammates,
+  the others masked. Soft attention averages over what it sees, so an actor trained with three
+  teammates reads seven as a diluted context; with its k at stage 1's count, a roundup-4v1 actor
+  rounds up both targets of roundup-8v2 more often (docs/results.md, "As many teammates as it learnt with").
 * Optional (``length_scale``, 1 by default): the actor multiplies the observation's lengths
   (positions, distances, radii, wall distances; all over the arena's side) by this factor and
   clips them to [-1, 1] before reading them. 1.6 shows a 4 km arena in a 2.5 km arena's units,
@@ -123,16 +127,22 @@ class GCMSAActor(nn.Module):
         sampling: bool = False,
         nearest_target_only: bool = False,
         length_scale: float = 1.0,
+        nearest_teammates: int | None = None,
     ) -> None:
         super().__init__()
         if not length_scale > 0:
             raise ValueError(f"length_scale={length_scale} is invalid: must be > 0")
+        if nearest_teammates is not None and not (isinstance(nearest_teammates, int) and nearest_teammates >= 1):
+            raise ValueError(f"nearest_teammates={nearest_teammates!r} is invalid: must be None (all) or an integer >= 1")
         self.on_path, self.sampling = on_path, sampling
         self.encoder = EntityEncoder(layout, embed_dim)
         self.length_scale = length_scale
         self.register_buffer("length_factors", length_factors(layout, length_scale), persistent=False)
         self.targets, self.distance_column = layout.targets, layout.field_index("targets", "distance")
         self.nearest_target_only = nearest_target_only and layout.targets.count > 1
+        self.teammates, self.teammate_distance_column = layout.teammates, layout.field_index("teammates", "distance")
+        seen_all = nearest_teammates is None or nearest_teammates >= layout.teammates.count
+        self.nearest_teammates = None if seen_all else nearest_teammates
         self.attention = SoftAttention(embed_dim, embed_dim, embed_dim, n_heads)
         self.cognition = GaussianHead(2 * embed_dim, latent_dim, hidden[-1] if hidden else embed_dim)
         self.mip = nn.Sequential(mlp(embed_dim + (latent_dim if on_path else embed_dim), hidden, action_dim), nn.Tanh())
@@ -142,6 +152,8 @@ class GCMSAActor(nn.Module):
         own, tokens, mask = self.encoder(self.seen(obs))
         if self.nearest_target_only:
             mask = self._nearest_target(obs, mask)  # on the unclipped distances
+        if self.nearest_teammates is not None:
+            mask = self._nearest_teammates(obs, mask)
         context, weights = self.attention(own.unsqueeze(-2), tokens, mask.unsqueeze(-2))
         features = th.cat([own, context.squeeze(-2)], dim=-1)
         if not self.on_path:
@@ -166,6 +178,18 @@ class GCMSAActor(nn.Module):
         nearest = th.where(visible, distance, th.full_like(distance, th.inf)).argmin(dim=-1, keepdim=True)
         only = visible & (th.arange(m, device=obs.device) == nearest)
         return th.cat([only, mask[..., m:]], dim=-1)
+
+    def _nearest_teammates(self, obs: th.Tensor, mask: th.Tensor) -> th.Tensor:
+        """``mask`` with every teammate but the ``nearest_teammates`` nearest masked out (the lower index first, on a tie)."""
+        m, n = self.targets.count, self.teammates.count
+        distance = self.teammates.take(obs)[..., self.teammate_distance_column]  # (..., N - 1), unclipped
+        # Rank by pairwise comparison (ONNX exports no stable sort): how many teammates come before each.
+        before = (distance.unsqueeze(-1) < distance.unsqueeze(-2)) | (
+            (distance.unsqueeze(-1) == distance.unsqueeze(-2)) & th.ones(n, n, dtype=th.bool, device=obs.device).triu(1)
+        )  # before[..., l, j]: teammate l comes before teammate j
+        rank = before.sum(dim=-2)
+        near = mask[..., m : m + n] & (rank < self.nearest_teammates)
+        return th.cat([mask[..., :m], near, mask[..., m + n :]], dim=-1)
 
     def act(self, own: th.Tensor, latent: th.Tensor) -> th.Tensor:
         """MIP: the action from the own embedding h_{-g} and a latent goal (``on_path`` only)."""
@@ -310,6 +334,9 @@ class GCMSAPolicy(CentralisedPolicy):
         [-1, 1] (1, the default, changes nothing). The observations divide lengths by the arena's
         side, so 1.6 shows the 4 km presets in the 2.5 km presets' units, and an actor trained in
         2.5 km acts in 4 km at the sizes it learnt (docs/results.md, "The arena's scale").
+    :param nearest_teammates: the actor attends to this many of its nearest teammates only (``None``,
+        the default: to all). 3 shows a roundup-4v1 actor as many teammates on roundup-6v2 / 8v2 as it
+        learnt with (docs/results.md, "As many teammates as it learnt with").
     :param kwargs: see :class:`~sb3_roundup.policies.base.CentralisedPolicy`.
     """
 
@@ -326,6 +353,7 @@ class GCMSAPolicy(CentralisedPolicy):
         cognition_sampling: bool = False,
         nearest_target_only: bool = False,
         length_scale: float = 1.0,
+        nearest_teammates: int | None = None,
         **kwargs: Any,
     ) -> None:
         self.embed_dim, self.n_heads, self.latent_dim = embed_dim, n_heads, latent_dim
@@ -334,6 +362,7 @@ class GCMSAPolicy(CentralisedPolicy):
         self.share_critic_trunk = share_critic_trunk
         self.cognition_on_path, self.cognition_sampling = cognition_on_path, cognition_sampling
         self.nearest_target_only, self.length_scale = nearest_target_only, length_scale
+        self.nearest_teammates = nearest_teammates
         super().__init__(*args, **kwargs)
 
     def make_actor(self) -> nn.Module:
@@ -348,6 +377,7 @@ class GCMSAPolicy(CentralisedPolicy):
             self.cognition_sampling,
             self.nearest_target_only,
             self.length_scale,
+            self.nearest_teammates,
         )
 
     def make_critic(self) -> nn.Module:
@@ -379,6 +409,7 @@ class GCMSAPolicy(CentralisedPolicy):
             "cognition_sampling": self.cognition_sampling,
             "nearest_target_only": self.nearest_target_only,
             "length_scale": self.length_scale,
+            "nearest_teammates": self.nearest_teammates,
         }
 
 

@@ -69,6 +69,9 @@ NEAREST_TARGET_POLICY = "dict(embed_dim=64, net_arch=[128], n_heads=4, latent_di
 SCALED_NEAREST_TARGET_POLICY = (
     "dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True, length_scale=1.6)"
 )
+#: The same, attending to its three nearest teammates only: a roundup-4v1 actor sees a two-target
+#: preset as a roundup-4v1 (one target, three teammates, a 2.5 km arena's units).
+AS_4V1_POLICY = SCALED_NEAREST_TARGET_POLICY[:-1] + ", nearest_teammates=3)"
 
 # 500 episodes on roundup-4v1 (no change there: one target), then 1500 on the preset with the actor
 # attending to its nearest known target only, anchored (0.3) to stage 1's actions: the shipped 4v1
@@ -103,6 +106,22 @@ CURRICULA: dict[str, Curriculum] = {
     # 8v2's held-out episodes (docs/results.md, "The zero-shot transfer as a recipe").
     "gcmsa-zero-shot-scaled": Curriculum(
         "gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": SCALED_NEAREST_TARGET_POLICY}
+    ),
+    # gcmsa-zero-shot-scaled with the actor attending to its three nearest teammates, as many as it
+    # learnt with on roundup-4v1, not to all five / seven: its soft attention then reads no diluted
+    # context (docs/results.md, "As many teammates as it learnt with").
+    "gcmsa-zero-shot-as-4v1": Curriculum("gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_POLICY}),
+    # gcmsa-zero-shot-as-4v1 with stage 1 on roundup-4v1's team and arena with two targets, its actor
+    # attending to its nearest target from the start: it then learns to go on to the second target
+    # after a catch, where an actor of one target never ended an episode with one caught. Under test.
+    "gcmsa-zero-shot-two-targets": Curriculum(
+        "gcmsa",
+        "roundup-4v1",
+        1.0,
+        0,
+        hyperparams={"policy_kwargs": AS_4V1_POLICY},
+        shared_hyperparams={"policy_kwargs": NEAREST_TARGET_POLICY},
+        first_env_kwargs={"n_targets": 2},
     ),
     # gcmsa-nearest-target with stage 1 in the two-target presets' 4 km arena, where the one-target actors of
     # the 2.5 km arena find and round up their target far less often than the scripted controller
