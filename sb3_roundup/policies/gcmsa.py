@@ -132,7 +132,8 @@ class GCMSAActor(nn.Module):
         super().__init__()
         if not length_scale > 0:
             raise ValueError(f"length_scale={length_scale} is invalid: must be > 0")
-        if nearest_teammates is not None and not (isinstance(nearest_teammates, int) and nearest_teammates >= 1):
+        counted = isinstance(nearest_teammates, int) and not isinstance(nearest_teammates, bool) and nearest_teammates >= 1
+        if nearest_teammates is not None and not counted:
             raise ValueError(f"nearest_teammates={nearest_teammates!r} is invalid: must be None (all) or an integer >= 1")
         self.on_path, self.sampling = on_path, sampling
         self.encoder = EntityEncoder(layout, embed_dim)

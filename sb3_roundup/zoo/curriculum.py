@@ -112,8 +112,9 @@ CURRICULA: dict[str, Curriculum] = {
     # context (docs/results.md, "As many teammates as it learnt with").
     "gcmsa-zero-shot-as-4v1": Curriculum("gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_POLICY}),
     # gcmsa-zero-shot-as-4v1 with stage 1 on roundup-4v1's team and arena with two targets, its actor
-    # attending to its nearest target from the start: it then learns to go on to the second target
-    # after a catch, where an actor of one target never ended an episode with one caught. Under test.
+    # attending to its nearest target from the start, so that it learns to go on to the second target
+    # after a catch. Stage 1 hardly learns: 0.00 / 0.04 success at 480k agent-steps over two seeds
+    # (docs/results.md, "A stage 1 with two targets"); stopped there.
     "gcmsa-zero-shot-two-targets": Curriculum(
         "gcmsa",
         "roundup-4v1",

@@ -44,6 +44,10 @@ roundup-4v1:
 roundup-6v2:
   n_timesteps: !!float 2.4e6
   # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
+  # From scratch this block learns nothing here in the budget. The shipped model is the curriculum
+  # gcmsa-zero-shot-as-4v1 instead (`sb3-roundup compare gcmsa-zero-shot-as-4v1 --env roundup-6v2`):
+  # the budget's 2000 episodes on roundup-4v1, that actor shown this preset as a roundup-4v1
+  # (docs/results.md, "As many teammates as it learnt with").
   n_envs: 8
   learning_rate: !!float 1.955e-3
   batch_size: 512
@@ -55,6 +59,10 @@ roundup-6v2:
 roundup-8v2:
   n_timesteps: !!float 3.2e6
   # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
+  # From scratch this block learns nothing here in the budget. The shipped model is the curriculum
+  # gcmsa-zero-shot-as-4v1 instead (`sb3-roundup compare gcmsa-zero-shot-as-4v1 --env roundup-8v2`):
+  # the budget's 2000 episodes on roundup-4v1, that actor shown this preset as a roundup-4v1
+  # (docs/results.md, "As many teammates as it learnt with").
   n_envs: 8
   learning_rate: !!float 1.955e-3
   batch_size: 512
