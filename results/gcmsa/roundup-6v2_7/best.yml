@@ -1,0 +1,2 @@
+success_rate: 0.52
+timesteps: 0

@@ -1,0 +1,2 @@
+success_rate: 0.8
+timesteps: 0
