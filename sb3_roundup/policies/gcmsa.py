@@ -144,6 +144,9 @@ class GCMSAActor(nn.Module):
         self.teammates, self.teammate_distance_column = layout.teammates, layout.field_index("teammates", "distance")
         seen_all = nearest_teammates is None or nearest_teammates >= layout.teammates.count
         self.nearest_teammates = None if seen_all else nearest_teammates
+        # earlier[l, j]: on equal distances teammate l comes before teammate j (the lower index first).
+        earlier = th.ones(layout.teammates.count, layout.teammates.count, dtype=th.bool).triu(1)
+        self.register_buffer("teammate_tie_order", earlier, persistent=False)
         self.attention = SoftAttention(embed_dim, embed_dim, embed_dim, n_heads)
         self.cognition = GaussianHead(2 * embed_dim, latent_dim, hidden[-1] if hidden else embed_dim)
         self.mip = nn.Sequential(mlp(embed_dim + (latent_dim if on_path else embed_dim), hidden, action_dim), nn.Tanh())
@@ -185,9 +188,8 @@ class GCMSAActor(nn.Module):
         m, n = self.targets.count, self.teammates.count
         distance = self.teammates.take(obs)[..., self.teammate_distance_column]  # (..., N - 1), unclipped
         # Rank by pairwise comparison (ONNX exports no stable sort): how many teammates come before each.
-        before = (distance.unsqueeze(-1) < distance.unsqueeze(-2)) | (
-            (distance.unsqueeze(-1) == distance.unsqueeze(-2)) & th.ones(n, n, dtype=th.bool, device=obs.device).triu(1)
-        )  # before[..., l, j]: teammate l comes before teammate j
+        closer, level = distance.unsqueeze(-1) < distance.unsqueeze(-2), distance.unsqueeze(-1) == distance.unsqueeze(-2)
+        before = closer | (level & self.teammate_tie_order)  # before[..., l, j]: teammate l comes before teammate j
         rank = before.sum(dim=-2)
         near = mask[..., m : m + n] & (rank < self.nearest_teammates)
         return th.cat([mask[..., :m], near, mask[..., m + n :]], dim=-1)
