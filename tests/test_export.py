@@ -308,9 +308,10 @@ def test_docs_example_flies_with_onnxruntime_alone(maddpg, tmp_path, monkeypatch
     assert abs(scope["turn"]) <= config.max_turn_per_step + 1e-12
 
 
-def test_an_actor_attending_to_its_nearest_target_and_teammates_with_rescaled_lengths_exports_all_three(tmp_path):
+def test_an_actor_with_every_transfer_option_exports_them_all(tmp_path):
     venv = make_vec_env("roundup-6v2", n_envs=2, seed=0, max_steps=20)
-    options = dict(nearest_target_only=True, length_scale=1.6, nearest_teammates=3)  # lengths rescaled
+    # Nearest target and teammates, lengths rescaled, and a pursuit capacity low enough to bite often.
+    options = dict(nearest_target_only=True, length_scale=1.6, nearest_teammates=3, pursuit_capacity=2)
     model = GCMSA("MlpPolicy", venv, seed=0, policy_kwargs=options, **OFF_POLICY)
     path = export_onnx(model, tmp_path / "nearest")
     layout = model.obs_layout

@@ -145,6 +145,48 @@ def test_nearest_teammates_acts_as_if_only_the_nearest_teammates_were_there(tmp_
         GCMSA("MlpPolicy", env, policy_kwargs=dict(nearest_teammates=0), **SHORT)
 
 
+def test_pursuit_capacity_sends_a_uav_with_enough_teammates_nearer_the_target_searching(tmp_path):
+    _, path = saved(GCMSA, "roundup-4v1", tmp_path)
+    env = make_vec_env("roundup-6v2", n_envs=2, seed=0, max_steps=20)
+    plain = GCMSA("MlpPolicy", env, seed=1, **SHORT)
+    capped = GCMSA("MlpPolicy", env, seed=1, policy_kwargs=dict(pursuit_capacity=4), **SHORT)
+    transfer_actor(plain, path)
+    transfer_actor(capped, path)  # no weight of its own
+    layout = plain.obs_layout
+    known, caught = layout.field_index("targets", "known"), layout.field_index("targets", "caught")
+    obs = th.as_tensor(env.reset()).reshape(12, -1).clone()
+    targets, mates = layout.targets.take(obs), layout.teammates.take(obs)  # views: (12, 2, 7), (12, 5, 5)
+    targets[:] = 0.0  # the second target still to be found: neither known nor caught
+    targets[:, 0, :3] = th.tensor([0.20, 0.0, 0.20 / 2**0.5])  # the first known, 0.2 east of every UAV
+    targets[:, 0, known] = 1.0
+    # Four teammates nearer to it than this UAV is (0.02-0.1 away from it), one farther (0.5).
+    mates[:, :, :2] = th.tensor([[0.20, 0.02], [0.18, 0.0], [0.25, 0.05], [0.10, 0.0], [-0.30, 0.0]])
+    unknown = obs.clone()
+    layout.targets.take(unknown)[:, 0] = 0.0  # the first target unknown too: nothing to pursue
+    with th.no_grad():
+        np.testing.assert_allclose(
+            capped.actor(obs, extras=False).actions, plain.actor(unknown, extras=False).actions, atol=1e-6
+        )
+        assert not th.allclose(plain.actor(obs, extras=False).actions, plain.actor(unknown, extras=False).actions)
+        three_nearer = obs.clone()
+        layout.teammates.take(three_nearer)[:, 3, :2] = th.tensor([-0.10, 0.0])  # 0.3 away: now three are nearer
+        np.testing.assert_allclose(
+            capped.actor(three_nearer, extras=False).actions, plain.actor(three_nearer, extras=False).actions, atol=1e-6
+        )
+        found = obs.clone()
+        layout.targets.take(found)[:, 1, caught] = 1.0  # the second target caught: nothing left to find
+        np.testing.assert_allclose(
+            capped.actor(found, extras=False).actions, plain.actor(found, extras=False).actions, atol=1e-6
+        )
+    capped.save(tmp_path / "capped.zip")
+    assert GCMSA.load(tmp_path / "capped.zip").actor.pursuit_capacity == 4
+    # With one target there is nothing to find once it is known: the option changes nothing.
+    one = GCMSA("MlpPolicy", make_vec_env("roundup-4v1", n_envs=2, seed=0), policy_kwargs=dict(pursuit_capacity=2), **SHORT)
+    assert one.actor.pursuit_capacity is None
+    with pytest.raises(ValueError, match=r"pursuit_capacity=0 is invalid: must be None \(no limit\) or an integer >= 1"):
+        GCMSA("MlpPolicy", env, policy_kwargs=dict(pursuit_capacity=0), **SHORT)
+
+
 def test_an_actor_that_does_not_fit_is_refused_with_the_reason(tmp_path):
     _, path = saved(MADDPG, "roundup-4v1", tmp_path)
     other_layout = MADDPG("MlpPolicy", make_vec_env("roundup-6v2", n_envs=2, seed=0), **SHORT)

@@ -22,6 +22,11 @@ Actor, the local perspective (Eq. 20-22, Fig. 6):
   the others masked. Soft attention averages over what it sees, so an actor trained with three
   teammates reads seven as a diluted context; with its k at stage 1's count, a roundup-4v1 actor
   rounds up both targets of roundup-8v2 more often (docs/results.md, "As many teammates as it learnt with").
+* Optional (``pursuit_capacity``, no limit by default): while some target is still to be found,
+  a known target is masked out for a UAV that has that many teammates nearer to it; a UAV left
+  with no target attends to none and so searches, as it learnt to at the start of its episodes.
+  A roundup-4v1 actor with 4 sends four UAVs after the first target and the rest on looking for
+  the second (docs/results.md, "Four after a target, the rest searching").
 * Optional (``length_scale``, 1 by default): the actor multiplies the observation's lengths
   (positions, distances, radii, wall distances; all over the arena's side) by this factor and
   clips them to [-1, 1] before reading them. 1.6 shows a 4 km arena in a 2.5 km arena's units,
@@ -128,6 +133,7 @@ class GCMSAActor(nn.Module):
         nearest_target_only: bool = False,
         length_scale: float = 1.0,
         nearest_teammates: int | None = None,
+        pursuit_capacity: int | None = None,
     ) -> None:
         super().__init__()
         if not length_scale > 0:
@@ -135,6 +141,9 @@ class GCMSAActor(nn.Module):
         counted = isinstance(nearest_teammates, int) and not isinstance(nearest_teammates, bool) and nearest_teammates >= 1
         if nearest_teammates is not None and not counted:
             raise ValueError(f"nearest_teammates={nearest_teammates!r} is invalid: must be None (all) or an integer >= 1")
+        capped = isinstance(pursuit_capacity, int) and not isinstance(pursuit_capacity, bool) and pursuit_capacity >= 1
+        if pursuit_capacity is not None and not capped:
+            raise ValueError(f"pursuit_capacity={pursuit_capacity!r} is invalid: must be None (no limit) or an integer >= 1")
         self.on_path, self.sampling = on_path, sampling
         self.encoder = EntityEncoder(layout, embed_dim)
         self.length_scale = length_scale
@@ -144,6 +153,9 @@ class GCMSAActor(nn.Module):
         self.teammates, self.teammate_distance_column = layout.teammates, layout.field_index("teammates", "distance")
         seen_all = nearest_teammates is None or nearest_teammates >= layout.teammates.count
         self.nearest_teammates = None if seen_all else nearest_teammates
+        self.pursuit_capacity = pursuit_capacity if layout.targets.count > 1 else None  # one target: nothing to find after
+        self.known_column, self.caught_column = layout.field_index("targets", "known"), layout.field_index("targets", "caught")
+        assert layout.field_index("targets", "dy") == layout.field_index("teammates", "dy") == 1, "dx, dy lead both tokens"
         # earlier[l, j]: on equal distances teammate l comes before teammate j (the lower index first).
         earlier = th.ones(layout.teammates.count, layout.teammates.count, dtype=th.bool).triu(1)
         self.register_buffer("teammate_tie_order", earlier, persistent=False)
@@ -154,6 +166,8 @@ class GCMSAActor(nn.Module):
     def forward(self, obs: th.Tensor, extras: bool = True) -> ActorOutput:
         """Actions, and with ``extras`` the local cognition and attention entropy (targets skip them)."""
         own, tokens, mask = self.encoder(self.seen(obs))
+        if self.pursuit_capacity is not None:
+            mask = self._pursuit_capacity(obs, mask)
         if self.nearest_target_only:
             mask = self._nearest_target(obs, mask)  # on the unclipped distances
         if self.nearest_teammates is not None:
@@ -182,6 +196,19 @@ class GCMSAActor(nn.Module):
         nearest = th.where(visible, distance, th.full_like(distance, th.inf)).argmin(dim=-1, keepdim=True)
         only = visible & (th.arange(m, device=obs.device) == nearest)
         return th.cat([only, mask[..., m:]], dim=-1)
+
+    def _pursuit_capacity(self, obs: th.Tensor, mask: th.Tensor) -> th.Tensor:
+        """``mask`` with each known target masked out for this UAV where ``pursuit_capacity`` teammates
+        or more are nearer to it, as long as some target is still to be found (neither known nor caught)."""
+        m = self.targets.count
+        targets = self.targets.take(obs)  # (..., M, 7)
+        target_xy, mate_xy = targets[..., :2], self.teammates.take(obs)[..., :2]  # dx, dy from this UAV, over L
+        mate_gap = (target_xy.unsqueeze(-3) - mate_xy.unsqueeze(-2)).square().sum(dim=-1)  # (..., N - 1, M)
+        nearer = (mate_gap < target_xy.square().sum(dim=-1).unsqueeze(-2)).sum(dim=-2)  # (..., M) teammates nearer
+        unfound = (targets[..., self.known_column] < 0.5) & (targets[..., self.caught_column] < 0.5)
+        searching = unfound.sum(dim=-1, keepdim=True) > 0  # (..., 1); a sum, as ONNX has no boolean any
+        pursued = (nearer < self.pursuit_capacity) | ~searching
+        return th.cat([mask[..., :m] & pursued, mask[..., m:]], dim=-1)
 
     def _nearest_teammates(self, obs: th.Tensor, mask: th.Tensor) -> th.Tensor:
         """``mask`` with every teammate but the ``nearest_teammates`` nearest masked out (the lower index first, on a tie)."""
@@ -340,6 +367,11 @@ class GCMSAPolicy(CentralisedPolicy):
     :param nearest_teammates: the actor attends to this many of its nearest teammates only (``None``,
         the default: to all). 3 shows a roundup-4v1 actor as many teammates on roundup-6v2 / 8v2 as it
         learnt with (docs/results.md, "As many teammates as it learnt with").
+    :param pursuit_capacity: while some target is still to be found, the actor attends to a known
+        target only if fewer than this many teammates are nearer to it (``None``, the default: no
+        limit; the same with one target); a UAV left with no target searches. 4 sends a roundup-4v1
+        actor's team after the first target four at a time (docs/results.md, "Four after a target,
+        the rest searching").
     :param kwargs: see :class:`~sb3_roundup.policies.base.CentralisedPolicy`.
     """
 
@@ -357,6 +389,7 @@ class GCMSAPolicy(CentralisedPolicy):
         nearest_target_only: bool = False,
         length_scale: float = 1.0,
         nearest_teammates: int | None = None,
+        pursuit_capacity: int | None = None,
         **kwargs: Any,
     ) -> None:
         self.embed_dim, self.n_heads, self.latent_dim = embed_dim, n_heads, latent_dim
@@ -366,6 +399,7 @@ class GCMSAPolicy(CentralisedPolicy):
         self.cognition_on_path, self.cognition_sampling = cognition_on_path, cognition_sampling
         self.nearest_target_only, self.length_scale = nearest_target_only, length_scale
         self.nearest_teammates = nearest_teammates
+        self.pursuit_capacity = pursuit_capacity
         super().__init__(*args, **kwargs)
 
     def make_actor(self) -> nn.Module:
@@ -381,6 +415,7 @@ class GCMSAPolicy(CentralisedPolicy):
             self.nearest_target_only,
             self.length_scale,
             self.nearest_teammates,
+            self.pursuit_capacity,
         )
 
     def make_critic(self) -> nn.Module:
@@ -413,6 +448,7 @@ class GCMSAPolicy(CentralisedPolicy):
             "nearest_target_only": self.nearest_target_only,
             "length_scale": self.length_scale,
             "nearest_teammates": self.nearest_teammates,
+            "pursuit_capacity": self.pursuit_capacity,
         }
 
 

@@ -72,6 +72,9 @@ SCALED_NEAREST_TARGET_POLICY = (
 #: The same, attending to its three nearest teammates only: a roundup-4v1 actor sees a two-target
 #: preset as a roundup-4v1 (one target, three teammates, a 2.5 km arena's units).
 AS_4V1_POLICY = SCALED_NEAREST_TARGET_POLICY[:-1] + ", nearest_teammates=3)"
+#: The same, with at most four UAVs (roundup-4v1's team) after a known target while another is still
+#: to be found; the others search.
+AS_4V1_SEARCH_POLICY = AS_4V1_POLICY[:-1] + ", pursuit_capacity=4)"
 
 # 500 episodes on roundup-4v1 (no change there: one target), then 1500 on the preset with the actor
 # attending to its nearest known target only, anchored (0.3) to stage 1's actions: the shipped 4v1
@@ -111,6 +114,10 @@ CURRICULA: dict[str, Curriculum] = {
     # learnt with on roundup-4v1, not to all five / seven: its soft attention then reads no diluted
     # context (docs/results.md, "As many teammates as it learnt with").
     "gcmsa-zero-shot-as-4v1": Curriculum("gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_POLICY}),
+    # gcmsa-zero-shot-as-4v1 with four UAVs at most, roundup-4v1's team, after a known target while the
+    # other is still to be found: the rest search instead of flying in a pack of six or eight, and
+    # the second target is found sooner (docs/results.md, "Four after a target, the rest searching").
+    "gcmsa-zero-shot-search": Curriculum("gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_SEARCH_POLICY}),
     # gcmsa-zero-shot-as-4v1 with stage 1 on roundup-4v1's team and arena with two targets, its actor
     # attending to its nearest target from the start, so that it learns to go on to the second target
     # after a catch. Stage 1 hardly learns: 0.00 / 0.04 success at 480k agent-steps over two seeds

@@ -10,7 +10,7 @@ hyperparams:
   lambda_scd: 0.2
   beta: 0.8
   policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True,
-    length_scale=1.6, nearest_teammates=3)
+    length_scale=1.6, nearest_teammates=3, pursuit_capacity=4)
   n_timesteps: 3200000.0
   train_freq: 1
   gradient_steps: 1
@@ -21,12 +21,12 @@ args:
   algo: gcmsa
   env: roundup-8v2
   n_timesteps: 0
-  seed: 1
+  seed: 0
   log_folder: results
   hyperparams:
     critic_warmup: 0
     policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True,
-      length_scale=1.6, nearest_teammates=3)
+      length_scale=1.6, nearest_teammates=3, pursuit_capacity=4)
   env_kwargs: {}
   hyperparams_folder: null
   eval_freq: 1
@@ -35,7 +35,7 @@ args:
   save_freq: 50000
   save_replay_buffer: true
   trained_agent: null
-  init_actor: results/gcmsa/roundup-4v1_2/roundup-4v1.zip
+  init_actor: results/gcmsa/roundup-4v1_7/roundup-4v1.zip
   tensorboard_log: null
   progress: false
   device: cpu

@@ -1,0 +1,2 @@
+success_rate: 0.9
+timesteps: 0
