@@ -139,12 +139,15 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
 
 def cmd_train(args: argparse.Namespace) -> None:
     """Train an algorithm on a scenario into a new run folder, or ``--resume`` a run in place."""
+    from sb3_roundup.zoo.algos import ALGOS
     from sb3_roundup.zoo.hyperparams import parse_overrides
     from sb3_roundup.zoo.train import TrainArgs, resume, train
 
     if args.resume:
-        resume(args.resume, algo=args.algo, env_id=args.env)  # --env only if given: the run knows its own
+        resume(args.resume, algo=args.algo, env_id=args.env)  # algo and --env only if given: the run knows its own
         return
+    if args.algo is None:
+        raise ValueError(f"train needs an algorithm ({', '.join(sorted(ALGOS))}), or --resume RUN_FOLDER")
     args.env = args.env or DEFAULT_SCENARIO
     if args.optimize:
         from sb3_roundup.zoo.tuning import optimize
@@ -318,7 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands["evaluate"] = cmd_evaluate
 
     p = sub.add_parser("train", help="train an algorithm (rl-baselines3-zoo flags); --resume continues a run")
-    p.add_argument("algo", choices=sorted(ALGOS), help="algorithm")
+    p.add_argument("algo", nargs="?", choices=sorted(ALGOS), help="algorithm (with --resume, the run's own if left out)")
     p.add_argument(
         "--env", choices=sorted(SCENARIOS), help=f"scenario (default {DEFAULT_SCENARIO}; with --resume, the run's own)"
     )

@@ -98,6 +98,7 @@ def test_bad_cli_input_is_one_line_and_a_nonzero_exit(tmp_path, capsys):
     for argv, message in [
         (["train", "maddpg", "-f", str(tmp_path), "-params", "bogus:1"], "unknown hyperparameter(s) ['bogus']"),
         (["train", "maddpg", "--resume", str(tmp_path)], "not a run folder"),
+        (["train", "-f", str(tmp_path)], "train needs an algorithm (ddpg, gcmsa"),
         (["train", "maddpg", "-i", str(tmp_path / "missing.zip"), "-f", str(tmp_path)], "missing.zip does not exist"),
         (["train", "gcmsa", "--init-actor", str(tmp_path / "missing.zip"), "-f", str(tmp_path)], "missing.zip does not exist"),
         (["train", "gcmsa", "-f", str(tmp_path), "-params", "actor_anchor:5.0"], "actor_anchor=5.0 keeps the actor near"),
@@ -205,7 +206,7 @@ def test_a_trained_agent_continues_with_the_replay_buffer_saved_beside_it(tmp_pa
     halfway = {"model": f"rl_model_{steps[0]}_steps.zip", "replay_buffer": None, "timesteps": steps[0]}
     assert latest["timesteps"] < steps[0] < latest["timesteps"] + 1200
     (continued / "checkpoints" / "latest.yml").write_text(yaml.safe_dump(halfway))
-    main(["train", "maddpg", "--resume", str(continued)])
+    main(["train", "--resume", str(continued)])  # the algorithm is the run's own
     assert f"at {steps[0]:,} of {latest['timesteps'] + 1200:,} agent-steps" in capsys.readouterr().out
     assert MADDPG.load(continued / "roundup-3v1.zip").num_timesteps == latest["timesteps"] + 1200
     # The final model has no buffer beside it: the continued run says its buffer starts empty. The

@@ -75,6 +75,8 @@ AS_4V1_POLICY = SCALED_NEAREST_TARGET_POLICY[:-1] + ", nearest_teammates=3)"
 #: The same, with at most four UAVs (roundup-4v1's team) after a known target while another is still
 #: to be found; the others search.
 AS_4V1_SEARCH_POLICY = AS_4V1_POLICY[:-1] + ", pursuit_capacity=4)"
+#: AS_4V1_SEARCH_POLICY for an actor trained in the 4 km arena itself: its lengths as they are.
+OPEN_SEARCH_POLICY = NEAREST_TARGET_POLICY[:-1] + ", nearest_teammates=3, pursuit_capacity=4)"
 
 # 500 episodes on roundup-4v1 (no change there: one target), then 1500 on the preset with the actor
 # attending to its nearest known target only, anchored (0.3) to stage 1's actions: the shipped 4v1
@@ -118,6 +120,17 @@ CURRICULA: dict[str, Curriculum] = {
     # other is still to be found: the rest search instead of flying in a pack of six or eight, and
     # the second target is found sooner (docs/results.md, "Four after a target, the rest searching").
     "gcmsa-zero-shot-search": Curriculum("gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_SEARCH_POLICY}),
+    # gcmsa-zero-shot-search with stage 1 in the two-target presets' 4 km arena: the 2.5 km actors round up
+    # roundup-4v1's one target in that arena in 0.65-0.70 of the episodes, where the scripted
+    # controller does 0.89 (docs/results.md, "Four after a target, the rest searching"). Under test.
+    "gcmsa-zero-shot-open-search": Curriculum(
+        "gcmsa",
+        "roundup-4v1",
+        1.0,
+        0,
+        hyperparams={"policy_kwargs": OPEN_SEARCH_POLICY},
+        first_env_kwargs={"arena_size": 4000.0},
+    ),
     # gcmsa-zero-shot-as-4v1 with stage 1 on roundup-4v1's team and arena with two targets, its actor
     # attending to its nearest target from the start, so that it learns to go on to the second target
     # after a catch. Stage 1 hardly learns: 0.00 / 0.04 success at 480k agent-steps over two seeds
