@@ -122,7 +122,9 @@ CURRICULA: dict[str, Curriculum] = {
     "gcmsa-zero-shot-search": Curriculum("gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_SEARCH_POLICY}),
     # gcmsa-zero-shot-search with stage 1 in the two-target presets' 4 km arena: the 2.5 km actors round up
     # roundup-4v1's one target in that arena in 0.65-0.70 of the episodes, where the scripted
-    # controller does 0.89 (docs/results.md, "Four after a target, the rest searching"). Under test.
+    # controller does 0.89. Worse: trained in the 4 km arena the actor rounds up less there and finds the
+    # second target less often, 0.35 / 0.56 held out on roundup-6v2 / 8v2 over two seeds against 0.57 / 0.73
+    # (docs/results.md, "Four after a target, the rest searching").
     "gcmsa-zero-shot-open-search": Curriculum(
         "gcmsa",
         "roundup-4v1",

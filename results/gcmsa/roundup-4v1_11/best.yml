@@ -1,0 +1,2 @@
+success_rate: 0.7
+timesteps: 1120000

@@ -1,0 +1,2 @@
+success_rate: 0.44
+timesteps: 0

@@ -1,0 +1,2 @@
+success_rate: 0.46
+timesteps: 0
