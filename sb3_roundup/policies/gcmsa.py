@@ -25,8 +25,8 @@ Actor, the local perspective (Eq. 20-22, Fig. 6):
 * Optional (``pursuit_capacity``, no limit by default): while some target is still to be found,
   a known target is masked out for a UAV that has that many teammates nearer to it; a UAV left
   with no target attends to none and so searches, as it learnt to at the start of its episodes.
-  A roundup-4v1 actor with 4 sends four UAVs after the first target and the rest on looking for
-  the second (docs/results.md, "Four after a target, the rest searching").
+  With 4, a roundup-4v1 actor's team goes after the first target four at a time and the rest
+  look for the second (docs/results.md, "Four after a target, the rest searching").
 * Optional (``length_scale``, 1 by default): the actor multiplies the observation's lengths
   (positions, distances, radii, wall distances; all over the arena's side) by this factor and
   clips them to [-1, 1] before reading them. 1.6 shows a 4 km arena in a 2.5 km arena's units,
