@@ -116,6 +116,12 @@ def acting_latent(cognition: Gaussian, sample: bool) -> th.Tensor:
     return cognition.rsample() if sample else cognition.mean
 
 
+def _check_count(name: str, value: int | None, none_means: str) -> None:
+    """Refuse anything but ``None`` or an integer >= 1 (a bool is not a count), naming the value."""
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+        raise ValueError(f"{name}={value!r} is invalid: must be None ({none_means}) or an integer >= 1")
+
+
 class GCMSAActor(nn.Module):
     """OBI -> MSA -> local goal cognition q(g | o_i) -> MIP (``on_path``), or OBI -> MSA -> MIP with
     the cognition beside it."""
@@ -138,12 +144,8 @@ class GCMSAActor(nn.Module):
         super().__init__()
         if not length_scale > 0:
             raise ValueError(f"length_scale={length_scale} is invalid: must be > 0")
-        counted = isinstance(nearest_teammates, int) and not isinstance(nearest_teammates, bool) and nearest_teammates >= 1
-        if nearest_teammates is not None and not counted:
-            raise ValueError(f"nearest_teammates={nearest_teammates!r} is invalid: must be None (all) or an integer >= 1")
-        capped = isinstance(pursuit_capacity, int) and not isinstance(pursuit_capacity, bool) and pursuit_capacity >= 1
-        if pursuit_capacity is not None and not capped:
-            raise ValueError(f"pursuit_capacity={pursuit_capacity!r} is invalid: must be None (no limit) or an integer >= 1")
+        _check_count("nearest_teammates", nearest_teammates, "all")
+        _check_count("pursuit_capacity", pursuit_capacity, "no limit")
         self.on_path, self.sampling = on_path, sampling
         self.encoder = EntityEncoder(layout, embed_dim)
         self.length_scale = length_scale
@@ -153,7 +155,9 @@ class GCMSAActor(nn.Module):
         self.teammates, self.teammate_distance_column = layout.teammates, layout.field_index("teammates", "distance")
         seen_all = nearest_teammates is None or nearest_teammates >= layout.teammates.count
         self.nearest_teammates = None if seen_all else nearest_teammates
-        self.pursuit_capacity = pursuit_capacity if layout.targets.count > 1 else None  # one target: nothing to find after
+        # One target leaves nothing to find once it is known; a capacity above the teammates' count never binds.
+        binds = pursuit_capacity is not None and layout.targets.count > 1 and pursuit_capacity <= layout.teammates.count
+        self.pursuit_capacity = pursuit_capacity if binds else None
         self.known_column, self.caught_column = layout.field_index("targets", "known"), layout.field_index("targets", "caught")
         assert layout.field_index("targets", "dy") == layout.field_index("teammates", "dy") == 1, "dx, dy lead both tokens"
         # earlier[l, j]: on equal distances teammate l comes before teammate j (the lower index first).
