@@ -23,7 +23,8 @@ def test_masked_tokens_get_no_weight_and_a_blind_query_no_context():
 
 def test_a_single_token_takes_the_short_path_with_the_same_result_and_gradients():
     """One visible token has weight exactly 1 (the general path with a masked second token gives
-    exactly that), an unseen one 0: the short path must agree bit for bit, gradients included."""
+    exactly that), an unseen one 0: the short path must agree, gradients included, to the last bit
+    or two (its value product runs on one token per query, the general one on two)."""
     query, token = th.randn(7, 1, 8, requires_grad=True), th.randn(7, 1, 6)
     visible = (th.arange(7) % 3 != 0).reshape(7, 1, 1)
     padded_tokens = th.cat([token, th.randn(7, 1, 6)], dim=-2)
@@ -37,4 +38,4 @@ def test_a_single_token_takes_the_short_path_with_the_same_result_and_gradients(
         results.append((context, weights[..., :1], attention.key_value.weight.grad[8:].clone(), query_grad))
         query.grad = None
     for short, general in zip(*results, strict=True):
-        assert th.equal(short, general)
+        assert th.allclose(short, general, rtol=1e-6, atol=1e-6)

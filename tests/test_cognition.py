@@ -48,11 +48,11 @@ def test_changing_the_global_latent_changes_q(batch):
     critic = GCMSA("MlpPolicy", env, seed=0).critic.train(False)
     with th.no_grad():
         output = critic(obs, actions)
-        features, _ = critic.trunks[0](obs, *(2 * [critic.trunks[0].encode(obs, actions)]), entropy=False)
-        q_input = critic._q_input(features, output.cognition)
-        assert th.allclose(critic.q_heads[0](th.cat([q_input, actions], dim=-1)), output.q_values[0], atol=1e-6)
-        q_input[..., critic.embed_dim :] += 1.0
-        moved = critic.q_heads[0](th.cat([q_input, actions], dim=-1))
+        features, _ = critic.trunks[0](obs, *(2 * [critic.trunks[0].encode(obs, actions)]))
+        q_input = critic._q_input(features, output.cognition, actions)  # [e_i, g_i, a_i]
+        assert th.allclose(critic.q_heads[0](q_input), output.q_values[0], atol=1e-6)
+        q_input[..., critic.embed_dim : critic.embed_dim + output.cognition.mean.shape[-1]] += 1.0
+        moved = critic.q_heads[0](q_input)
     assert (moved - output.q_values[0]).abs().mean() > 1e-3
 
 

@@ -34,6 +34,25 @@ def test_pairwise_kl_is_zero_only_for_a_consistent_team():
     assert th.allclose(tcd[:, 0], th.full((2,), 2.0))  # mean over k != 0 of KL = 4 * 1/2
 
 
+def test_pairwise_kl_has_autograds_value_and_gradient():
+    """pairwise_kl writes its gradient out by hand: against kl_divergence over every pair (k != i)
+    under autograd, and against finite differences (gradcheck, in double precision)."""
+    gen = th.Generator().manual_seed(0)
+    mean = th.randn(5, 4, 3, dtype=th.float64, generator=gen, requires_grad=True)
+    log_std = (th.rand(5, 4, 3, dtype=th.float64, generator=gen) * 3 - 2).requires_grad_()
+    weights = th.randn(5, 4, dtype=th.float64, generator=gen)
+    i, k = zip(*[(i, k) for i in range(4) for k in range(4) if k != i], strict=True)
+    pairs = kl_divergence(Gaussian(mean[:, list(i)], log_std[:, list(i)]), Gaussian(mean[:, list(k)], log_std[:, list(k)]))
+    expected = pairs.reshape(5, 4, 3).mean(dim=-1)
+    by_autograd = th.autograd.grad((expected * weights).sum(), (mean, log_std))
+    tcd = pairwise_kl(Gaussian(mean, log_std))
+    assert th.allclose(tcd, expected)
+    by_hand = th.autograd.grad((tcd * weights).sum(), (mean, log_std))
+    for hand, auto in zip(by_hand, by_autograd, strict=True):
+        assert th.allclose(hand, auto)
+    assert th.autograd.gradcheck(lambda m, s: pairwise_kl(Gaussian(m, s)), (mean[:2], log_std[:2]))
+
+
 @pytest.fixture(scope="module")
 def model():
     model = GCMSA(

@@ -16,6 +16,7 @@ Subclasses add loss terms through :meth:`_extra_critic_loss` and :meth:`_extra_a
 from __future__ import annotations
 
 import copy
+import functools
 import io
 import math
 import pathlib
@@ -38,6 +39,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor, 
 from sb3_roundup.algorithms.joint_buffer import JointReplayBuffer, JointReplayBufferSamples
 from sb3_roundup.atomic import atomic_file
 from sb3_roundup.env.observation import ObservationLayout
+from sb3_roundup.policies.attention import attention_entropy
 from sb3_roundup.policies.base import ActorOutput, CentralisedPolicy, CriticOutput
 
 #: An action this close to +-1 counts as saturated (``train/saturated_actions``, ``saturation_penalty``).
@@ -362,8 +364,8 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             if self.target_policy_noise > 0:
                 noise = th.randn_like(next_actions) * self.target_policy_noise
                 next_actions = (next_actions + noise.clamp(-self.target_noise_clip, self.target_noise_clip)).clamp(-1, 1)
-            next_q = (
-                th.stack(self.critic_target(data.next_observations, next_actions, extras=False).q_values).min(dim=0).values
+            next_q = functools.reduce(
+                th.minimum, self.critic_target(data.next_observations, next_actions, extras=False).q_values
             )
             discount = self.gamma if data.discounts is None else data.discounts
             return data.rewards + (1 - data.dones) * discount * next_q
@@ -376,8 +378,9 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         assert isinstance(td_loss, th.Tensor)
         logs["td_loss"].append(td_loss.item())
         logs["q_values"].append(output.q_values[0].mean().item())
-        if output.attention_entropy is not None:
-            logs["critic_attention_entropy"].append(output.attention_entropy.item())
+        if output.attention_weights is not None and self._unlogged("critic_attention_entropy", logs):
+            entropies = [attention_entropy(weights).item() for weights in output.attention_weights]
+            logs["critic_attention_entropy"].append(float(np.mean(entropies)))
         return td_loss + self._extra_critic_loss(data, output, logs), output
 
     def _actor_loss(
@@ -387,12 +390,20 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         q_own = self.critic.q_with_own_action(data.observations, data.actions, own.actions)
         pg_loss = -q_own.mean()
         logs["pg_loss"].append(pg_loss.item())
-        if own.attention_entropy is not None:
-            logs["attention_entropy"].append(own.attention_entropy.item())
+        if own.attention_weights is not None and self._unlogged("attention_entropy", logs):
+            logs["attention_entropy"].append(attention_entropy(own.attention_weights).item())
         loss = pg_loss + self._extra_actor_loss(data, own, critic_output, logs)
         if self.saturation_penalty > 0:
             loss = loss + self._saturation_loss(own, logs)
         return loss if self.anchor_actor is None else loss + self._anchor_loss(data, own, logs)
+
+    def _unlogged(self, key: str, logs: dict[str, list[float]]) -> bool:
+        """Whether ``train/{key}`` has no value yet in the logs' current row, nor in this ``train()``
+        call's ``logs``. Diagnostics that no loss needs (attention entropies, latent spread) are
+        computed only then, once per row: SB3's logger keeps one value per key until it dumps the
+        row, so computing them at every update (2-3% of GCMSA's) would only overwrite them."""
+        logger = getattr(self, "_logger", None)  # none before learn() sets it up
+        return key not in logs and (logger is None or f"train/{key}" not in logger.name_to_value)
 
     def _saturation_loss(self, own: ActorOutput, logs: dict[str, list[float]]) -> th.Tensor:
         """``saturation_penalty`` times the mean of ``max(0, |u| - atanh(SATURATED))^2`` over the actions'

@@ -109,7 +109,8 @@ class GCMSA(CentralisedOffPolicyAlgorithm):
         assert output.cognition is not None
         tcd = pairwise_kl(output.cognition).mean()
         logs["tcd_loss"].append(tcd.item())
-        logs["latent_spread"].append(output.cognition.mean.std(dim=0).mean().item())
+        if self._unlogged("latent_spread", logs):
+            logs["latent_spread"].append(output.cognition.mean.std(dim=0).mean().item())
         loss = self.alpha * tcd
         if self.decoder_coef > 0 and self.critic.decoder is not None:
             tokens = self.obs_layout.targets.take(data.observations).flatten(start_dim=-2)

@@ -22,22 +22,23 @@ from sb3_roundup.policies.distributions import Gaussian
 
 class ActorOutput(NamedTuple):
     """Actions ``(..., act_dim)`` in [-1, 1], the local goal cognition q(g | o_i) if the actor has one,
-    the entropy of its attention if it attends, and the actions before the final tanh (all three
-    only when called with ``extras=True``)."""
+    the weights of its attention ``(..., K, T)`` if it attends, and the actions before the final tanh
+    (all three only when called with ``extras=True``)."""
 
     actions: th.Tensor
     cognition: Gaussian | None = None
-    attention_entropy: th.Tensor | None = None
+    attention_weights: th.Tensor | None = None
     preactivation: th.Tensor | None = None
 
 
 class CriticOutput(NamedTuple):
     """Q values, one ``(B, N, 1)`` tensor per critic head, the global goal cognition p(g | o, a) if the
-    critic has one, and the entropy of its attention if it attends (both only with ``extras=True``)."""
+    critic has one, and the weights of each of its attention blocks if it attends (both only with
+    ``extras=True``)."""
 
     q_values: list[th.Tensor]
     cognition: Gaussian | None = None
-    attention_entropy: th.Tensor | None = None
+    attention_weights: tuple[th.Tensor, ...] | None = None
 
 
 def mlp(in_dim: int, hidden: list[int], out_dim: int, activation: type[nn.Module] = nn.ReLU) -> nn.Sequential:
@@ -112,9 +113,9 @@ class CentralisedPolicy(BasePolicy):
         self.critic, self.critic_target = self.make_critic(), self.make_critic()
         self.critic_target.load_state_dict(self.critic.state_dict())
         kwargs = dict(self.optimizer_kwargs)
-        if issubclass(self.optimizer_class, th.optim.Adam | th.optim.AdamW):
-            # One pass over all parameters per step, not one per tensor: the same arithmetic in far fewer ops.
-            kwargs.setdefault("foreach", True)
+        if issubclass(self.optimizer_class, th.optim.Adam | th.optim.AdamW) and "foreach" not in kwargs:
+            # One kernel per parameter for the whole Adam step, not a dozen ops per step over all of them.
+            kwargs.setdefault("fused", True)
         self.actor.optimizer = self.optimizer_class(self.actor.parameters(), lr=lr_schedule(1), **kwargs)
         self.critic.optimizer = self.optimizer_class(self.critic.parameters(), lr=lr_schedule(1), **kwargs)
         self.actor_target.train(False)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import torch as th
 from torch import nn
@@ -28,9 +28,9 @@ class Gaussian(NamedTuple):
 
 def kl_divergence(p: Gaussian, q: Gaussian) -> th.Tensor:
     """KL(p || q) summed over the latent dimensions, ``(...)``; broadcasts over leading axes."""
-    var_ratio = th.exp(2 * (p.log_std - q.log_std))
-    mean_term = ((p.mean - q.mean) / q.log_std.exp()) ** 2
-    return 0.5 * (var_ratio + mean_term - 1.0 - 2 * (p.log_std - q.log_std)).sum(dim=-1)
+    log_ratio = p.log_std - q.log_std
+    mean_term = ((p.mean - q.mean) / q.log_std.exp()).square()
+    return 0.5 * (th.exp(2 * log_ratio) + mean_term - 1.0 - 2 * log_ratio).sum(dim=-1)
 
 
 def pairwise_kl(cognition: Gaussian) -> th.Tensor:
@@ -40,12 +40,38 @@ def pairwise_kl(cognition: Gaussian) -> th.Tensor:
     :return: ``(B, N)``. The paper sums over k (Eq. 26, 30); the mean keeps the weights alpha and
         beta meaning the same whatever the number of agents.
     """
-    p = Gaussian(cognition.mean[:, :, None], cognition.log_std[:, :, None])  # agent i on axis 1
-    q = Gaussian(cognition.mean[:, None, :], cognition.log_std[:, None, :])  # agent k on axis 2
-    kl = kl_divergence(p, q)  # (B, N, N)
-    n = kl.shape[-1]
-    off_diagonal = 1.0 - th.eye(n, device=kl.device, dtype=kl.dtype)
-    return (kl * off_diagonal).sum(dim=-1) / max(n - 1, 1)
+    return _PairwiseKL.apply(cognition.mean, cognition.log_std)
+
+
+class _PairwiseKL(th.autograd.Function):
+    """:func:`pairwise_kl` as :func:`kl_divergence` computes it, with its gradient written out.
+
+    With u_ik = l_i - l_k and z_ik = (m_i - m_k) / s_k (s = exp(l)), KL(g_i || g_k) is
+    0.5 * sum_d (exp(2 u) + z^2 - 1 - 2 u), so d/dm_i = z / s_k = -d/dm_k, d/dl_i = exp(2 u) - 1
+    and d/dl_k = -(exp(2 u) - 1) - z^2. The team terms run at every update on (B, N, N, latent)
+    tensors, where autograd's two dozen small backward ops cost more than the arithmetic
+    (``tests/test_losses.py`` checks this gradient against autograd's). KL(g_i || g_i) is exactly 0,
+    and so is its gradient, so the diagonal needs no mask.
+    """
+
+    @staticmethod
+    def forward(ctx: Any, mean: th.Tensor, log_std: th.Tensor) -> th.Tensor:
+        log_ratio = log_std[:, :, None] - log_std[:, None, :]  # (B, N, N, D): agent i on axis 1, k on axis 2
+        std = log_std.exp()[:, None, :]
+        ratio = th.exp(2 * log_ratio)
+        scaled = (mean[:, :, None] - mean[:, None, :]) / std
+        kl = 0.5 * (ratio + scaled.square() - 1.0 - 2 * log_ratio).sum(dim=-1)
+        ctx.save_for_backward(ratio, scaled, std)
+        return kl.sum(dim=-1) / max(mean.shape[1] - 1, 1)
+
+    @staticmethod
+    def backward(ctx: Any, grad: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        ratio, scaled, std = ctx.saved_tensors
+        per_pair = (grad / max(ratio.shape[1] - 1, 1))[:, :, None, None]
+        d_mean = per_pair * scaled / std  # d/dm_i; d/dm_k is its negative
+        d_log_std = per_pair * (ratio - 1.0)  # d/dl_i; d/dl_k adds -z^2
+        d_log_std_k = d_log_std + per_pair * scaled.square()
+        return d_mean.sum(dim=2) - d_mean.sum(dim=1), d_log_std.sum(dim=2) - d_log_std_k.sum(dim=1)
 
 
 class GaussianHead(nn.Module):

@@ -52,7 +52,7 @@ import torch as th
 from torch import nn
 
 from sb3_roundup.env.observation import ObservationLayout
-from sb3_roundup.policies.attention import SoftAttention, attention_entropy
+from sb3_roundup.policies.attention import SoftAttention
 from sb3_roundup.policies.base import ActorOutput, CentralisedPolicy, CriticOutput, mlp
 from sb3_roundup.policies.distributions import Gaussian, GaussianHead
 
@@ -83,15 +83,19 @@ class EntityEncoder(nn.Module):
         self.register_buffer("entity_index", th.tensor(index, dtype=th.long), persistent=False)
         self.register_buffer("visible_index", th.tensor(visible, dtype=th.long), persistent=False)
         self.register_buffer("own_index", th.tensor(own, dtype=th.long), persistent=False)
+        self.register_buffer("constant_columns", th.tensor([0.0, 1.0]), persistent=False)  # the zero and the one
         self.n_targets = layout.targets.count
         self.own = nn.Sequential(nn.Linear(len(own), embed_dim), nn.ReLU())
         self.entity = nn.Sequential(nn.Linear(width + len(entity_blocks), embed_dim), nn.ReLU())
 
     def forward(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
         """``(own (..., d), entity tokens (..., T, d), visible (..., T))``; the first M tokens are the targets."""
-        extended = th.cat([obs, th.zeros_like(obs[..., :1]), th.ones_like(obs[..., :1])], dim=-1)
-        tokens = self.entity(extended[..., self.entity_index])  # (..., T, width + 3) -> (..., T, d)
-        return self.own(obs[..., self.own_index]), tokens, extended[..., self.visible_index] > 0.5
+        extended = th.cat([obs, self.constant_columns.expand(*obs.shape[:-1], 2)], dim=-1)
+        # index_select, not obs[..., index]: the same gather at a third of the cost of advanced indexing.
+        fields = extended.index_select(-1, self.entity_index.flatten()).unflatten(-1, self.entity_index.shape)
+        tokens = self.entity(fields)  # (..., T, width + 3) -> (..., T, d)
+        own = self.own(obs.index_select(-1, self.own_index))
+        return own, tokens, extended.index_select(-1, self.visible_index) > 0.5
 
 
 #: The observation's fields that are lengths over the arena's side (the own x, y are positions in it).
@@ -186,7 +190,7 @@ class GCMSAActor(nn.Module):
             head_input = th.cat([own, acting_latent(cognition, self.sampling and self.training)], dim=-1)
         preactivation = self.mip[0](head_input)
         actions = self.mip[1](preactivation)
-        return ActorOutput(actions, cognition, attention_entropy(weights), preactivation) if extras else ActorOutput(actions)
+        return ActorOutput(actions, cognition, weights, preactivation) if extras else ActorOutput(actions)
 
     def seen(self, obs: th.Tensor) -> th.Tensor:
         """The observation as the encoder reads it: with ``length_scale``, every length times it, clipped to [-1, 1]."""
@@ -250,20 +254,16 @@ class CriticTrunk(nn.Module):
         """Each agent's (o_k, a_k) encoding ``(B, N, d)``."""
         return self.agent_encoder(th.cat([obs, actions], dim=-1))
 
-    def forward(
-        self, obs: th.Tensor, queries: th.Tensor, peers: th.Tensor, entropy: bool
-    ) -> tuple[th.Tensor, th.Tensor | None]:
-        """``[e_i, context over the other agents, context over the targets]`` ``(B, N, 3d)`` and the mean
-        attention entropy; agent i's query is ``queries[:, i]``, the agents it attends to ``peers[:, k != i]``."""
+    def forward(self, obs: th.Tensor, queries: th.Tensor, peers: th.Tensor) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor]]:
+        """``[e_i, context over the other agents, context over the targets]`` ``(B, N, 3d)`` and the two
+        attentions' weights; agent i's query is ``queries[:, i]``, the agents it attends to ``peers[:, k != i]``."""
         agent_context, agent_weights = self.agent_attention(queries, peers, bias=self.others_bias)
         target_raw = self.layout.targets.take(obs)  # (B, N, M, 7): agent i's view of the targets
         target_context, target_weights = self.target_attention(
             queries.unsqueeze(-2), self.target_encoder(target_raw), (target_raw[..., self.known_column] > 0.5).unsqueeze(-2)
         )
         features = th.cat([queries, agent_context, target_context.squeeze(-2)], dim=-1)
-        if not entropy:
-            return features, None
-        return features, 0.5 * (attention_entropy(agent_weights) + attention_entropy(target_weights))
+        return features, (agent_weights, target_weights)
 
 
 class GCMSACritic(nn.Module):
@@ -302,25 +302,25 @@ class GCMSACritic(nn.Module):
         self.decoder = mlp(latent_dim, hidden[-1:], target_size) if decoder else None
 
     def forward(self, obs: th.Tensor, actions: th.Tensor, extras: bool = True) -> CriticOutput:
-        """Q values, and with ``extras`` the global cognition and attention entropy (targets skip them)."""
-        inputs, cognitions, entropy = [], [], None
+        """Q values, and with ``extras`` the global cognition and the first trunk's attention weights (targets skip them)."""
+        inputs, cognitions, weights = [], [], []
         for k, trunk in enumerate(self.trunks):
             agents = trunk.encode(obs, actions)  # (B, N, d)
-            features, trunk_entropy = trunk(obs, agents, agents, extras and k == 0)
-            entropy = trunk_entropy if k == 0 else entropy
+            features, trunk_weights = trunk(obs, agents, agents)
+            weights.append(trunk_weights)
             # Without on_path the cognition is a side output, computed only when asked for.
             cognitions.append(self.cognition(features) if self.on_path or (extras and k == 0) else None)
-            inputs.append(self._q_input(features, cognitions[-1]))
-        q_values = [q(th.cat([inputs[k % len(inputs)], actions], dim=-1)) for k, q in enumerate(self.q_heads)]
-        return CriticOutput(q_values, cognitions[0], entropy) if extras else CriticOutput(q_values)
+            inputs.append(self._q_input(features, cognitions[-1], actions))
+        q_values = [q(inputs[k % len(inputs)]) for k, q in enumerate(self.q_heads)]
+        return CriticOutput(q_values, cognitions[0], weights[0]) if extras else CriticOutput(q_values)
 
-    def _q_input(self, features: th.Tensor, cognition: Gaussian | None) -> th.Tensor:
-        """What the Q heads read besides a_i: [e_i, g_i] (``on_path``) or the trunk's features."""
+    def _q_input(self, features: th.Tensor, cognition: Gaussian | None, actions: th.Tensor) -> th.Tensor:
+        """What the Q heads read: [e_i, g_i, a_i] (``on_path``) or [the trunk's features, a_i]."""
         if not self.on_path:
-            return features
+            return th.cat([features, actions], dim=-1)
         assert cognition is not None
         latent = acting_latent(cognition, self.sampling and self.training)
-        return th.cat([features[..., : self.embed_dim], latent], dim=-1)
+        return th.cat([features[..., : self.embed_dim], latent, actions], dim=-1)
 
     def q_with_own_action(self, obs: th.Tensor, buffer_actions: th.Tensor, own_actions: th.Tensor) -> th.Tensor:
         """Q_i(o, a_1..mu(o_i)..a_N) for every agent i, ``(B, N, 1)``, first head (the MADDPG gradient, Eq. 31).
@@ -331,9 +331,8 @@ class GCMSACritic(nn.Module):
         """
         trunk = self.trunks[0]
         stored, own = trunk.encode(obs, buffer_actions), trunk.encode(obs, own_actions)
-        features = trunk(obs, own, stored, entropy=False)[0]
-        q_input = self._q_input(features, self.cognition(features) if self.on_path else None)
-        return self.q_heads[0](th.cat([q_input, own_actions], dim=-1))
+        features = trunk(obs, own, stored)[0]
+        return self.q_heads[0](self._q_input(features, self.cognition(features) if self.on_path else None, own_actions))
 
     def decode_targets(self, latent: th.Tensor) -> th.Tensor:
         """The decoder's reconstruction ``(..., M * 7)`` of the agent's target tokens from a latent sample."""
