@@ -1,0 +1,22 @@
+algo: gcmsa
+env: roundup-4v1
+n_timesteps: 400000
+seed: 0
+log_folder: results
+hyperparams: {}
+env_kwargs:
+  arena_size: 4000.0
+hyperparams_folder: null
+eval_freq: 200000
+eval_episodes: 50
+n_eval_envs: 50
+save_freq: 100000
+save_replay_buffer: true
+trained_agent: results/gcmsa/roundup-4v1_6/checkpoints/rl_model_1200000_steps.zip
+init_actor: null
+tensorboard_log: null
+progress: false
+device: cpu
+torch_threads: 1
+verbose: 1
+uuid: false
