@@ -109,6 +109,24 @@ def test_policy_gradient_reaches_the_actor_through_the_critic(model):
     assert all(p.grad is None for p in model.actor_target.parameters())
 
 
+def test_diagnostics_are_computed_once_per_row_of_the_logs(model):
+    """The attention entropies and the latent spread (no loss needs them) are computed only while
+    the logger's current row has no value for them; the loss terms are logged at every update."""
+    data = model.replay_buffer.sample(16)
+    diagnostics = ("critic_attention_entropy", "latent_spread", "attention_entropy")
+    for key in diagnostics:
+        model.logger.name_to_value.pop(f"train/{key}", None)
+    first = defaultdict(list)
+    model._actor_loss(data, model._critic_loss(data, first)[1], first)
+    assert set(diagnostics) <= set(first) and all(len(first[key]) == 1 for key in diagnostics)
+    for key in diagnostics:
+        model.logger.record(f"train/{key}", first[key][0])
+    second = defaultdict(list)
+    model._actor_loss(data, model._critic_loss(data, second)[1], second)
+    assert not set(diagnostics) & set(second)
+    assert {"td_loss", "tcd_loss", "pg_loss", "scd_loss", "local_tcd_loss"} <= set(second)
+
+
 @pytest.mark.parametrize("algo", [GCMSA, MADDPG])
 def test_the_saturation_penalty_acts_only_beyond_the_tanhs_flat_ends(algo):
     env = make_vec_env("roundup-3v1", n_envs=2, seed=0, max_steps=20)
