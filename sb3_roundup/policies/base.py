@@ -22,7 +22,7 @@ from sb3_roundup.policies.distributions import Gaussian
 
 class ActorOutput(NamedTuple):
     """Actions ``(..., act_dim)`` in [-1, 1], the local goal cognition q(g | o_i) if the actor has one,
-    the weights of its attention ``(..., K, T)`` if it attends, and the actions before the final tanh
+    the weights of its attention ``(..., 1, K, T)`` if it attends, and the actions before the final tanh
     (all three only when called with ``extras=True``)."""
 
     actions: th.Tensor

@@ -303,16 +303,16 @@ class GCMSACritic(nn.Module):
 
     def forward(self, obs: th.Tensor, actions: th.Tensor, extras: bool = True) -> CriticOutput:
         """Q values, and with ``extras`` the global cognition and the first trunk's attention weights (targets skip them)."""
-        inputs, cognitions, weights = [], [], []
+        inputs, cognitions, weights = [], [], None
         for k, trunk in enumerate(self.trunks):
             agents = trunk.encode(obs, actions)  # (B, N, d)
             features, trunk_weights = trunk(obs, agents, agents)
-            weights.append(trunk_weights)
+            weights = trunk_weights if k == 0 else weights
             # Without on_path the cognition is a side output, computed only when asked for.
             cognitions.append(self.cognition(features) if self.on_path or (extras and k == 0) else None)
             inputs.append(self._q_input(features, cognitions[-1], actions))
         q_values = [q(inputs[k % len(inputs)]) for k, q in enumerate(self.q_heads)]
-        return CriticOutput(q_values, cognitions[0], weights[0]) if extras else CriticOutput(q_values)
+        return CriticOutput(q_values, cognitions[0], weights) if extras else CriticOutput(q_values)
 
     def _q_input(self, features: th.Tensor, cognition: Gaussian | None, actions: th.Tensor) -> th.Tensor:
         """What the Q heads read: [e_i, g_i, a_i] (``on_path``) or [the trunk's features, a_i]."""
