@@ -32,6 +32,7 @@ from stable_baselines3.common.vec_env import VecMonitor
 from sb3_roundup import GCMSA, MADDPG, make_vec_env
 from sb3_roundup.algorithms.base import frozen
 from sb3_roundup.env.config import SCENARIOS
+from sb3_roundup.policies.attention import folding
 from sb3_roundup.zoo.algos import algo_class
 from sb3_roundup.zoo.hyperparams import build_experiment
 
@@ -82,15 +83,18 @@ def timed_in_turns(models: dict, steps: int, rounds: int) -> tuple[dict[str, flo
 
 
 def scaling(rounds: int, updates: int) -> list[list[str]]:
-    """Per preset: GCMSA's and MADDPG's milliseconds per gradient step (batch 256 arenas) and cost per
-    agent-step of training, relative to roundup-3v1, with GCMSA's cost over MADDPG's."""
+    """Per preset: GCMSA's and MADDPG's milliseconds per gradient step (batch 256 arenas), GCMSA's
+    without the attention's fold (``policies.attention.folding``), and each one's cost per agent-step
+    of training, relative to roundup-3v1, with GCMSA's cost over MADDPG's."""
     rows, base = [], {}
     for env_id in SCENARIOS:
         models = {name: warmed_up(name, 8, env_id) for name in ("MADDPG", "GCMSA")}
+        unfolded = warmed_up("GCMSA", 8, env_id)
+        unfolded._attentions = []  # folding() then leaves every attention on the general path
         agents = models["GCMSA"].n_agents
-        update_ms = {name: [] for name in models}
+        update_ms = {name: [] for name in [*models, "unfolded"]}
         for _ in range(rounds):
-            for name, model in models.items():
+            for name, model in [*models.items(), ("unfolded", unfolded)]:
                 start = time.perf_counter()
                 model.train(updates // rounds, SHARED["batch_size"])
                 update_ms[name].append((time.perf_counter() - start) * 1000 / (updates // rounds))
@@ -104,6 +108,7 @@ def scaling(rounds: int, updates: int) -> list[list[str]]:
                 str(agents),
                 f"{ms['MADDPG']:.1f}",
                 f"{ms['GCMSA']:.1f}",
+                f"{ms['unfolded']:.1f}",
                 f"{per_step['MADDPG'] / base['MADDPG']:.2f}x",
                 f"{per_step['GCMSA'] / base['GCMSA']:.2f}x",
                 f"{cost['GCMSA']:.2f}x",
@@ -117,28 +122,29 @@ def gcmsa_breakdown(repeats: int) -> dict[str, float]:
     model = warmed_up("GCMSA", 8)
     logs: dict[str, list[float]] = defaultdict(list)
     phases = defaultdict(float)
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        data = model.replay_buffer.sample(SHARED["batch_size"])
-        t1 = time.perf_counter()
-        target = model._td_target(data)
-        t2 = time.perf_counter()
-        critic_loss, critic_output = model._critic_loss(data, logs)
-        t3 = time.perf_counter()
-        model._optimise(model.critic, critic_loss)
-        t4 = time.perf_counter()
-        with frozen(model.critic):  # as train() does
-            actor_loss = model._actor_loss(data, critic_output, logs)
-            t5 = time.perf_counter()
-            model._optimise(model.actor, actor_loss)
-        t6 = time.perf_counter()
-        del target
-        phases["sample joint batch"] += t1 - t0
-        phases["TD target (target actor + target critic)"] += t2 - t1
-        phases["critic losses (includes a second TD target)"] += t3 - t2
-        phases["critic backward + Adam"] += t4 - t3
-        phases["actor losses (actor, one-pass Q_i, KLs; every 2nd step)"] += t5 - t4
-        phases["actor backward + Adam (every 2nd step)"] += t6 - t5
+    with folding(model._attentions):  # as train() does
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            data = model.replay_buffer.sample(SHARED["batch_size"])
+            t1 = time.perf_counter()
+            target = model._td_target(data)
+            t2 = time.perf_counter()
+            critic_loss, critic_output = model._critic_loss(data, logs)
+            t3 = time.perf_counter()
+            model._optimise(model.critic, critic_loss)
+            t4 = time.perf_counter()
+            with frozen(model.critic):
+                actor_loss = model._actor_loss(data, critic_output, logs)
+                t5 = time.perf_counter()
+                model._optimise(model.actor, actor_loss)
+            t6 = time.perf_counter()
+            del target
+            phases["sample joint batch"] += t1 - t0
+            phases["TD target (target actor + target critic)"] += t2 - t1
+            phases["critic losses (includes a second TD target)"] += t3 - t2
+            phases["critic backward + Adam"] += t4 - t3
+            phases["actor losses (actor, one-pass Q_i, KLs; every 2nd step)"] += t5 - t4
+            phases["actor backward + Adam (every 2nd step)"] += t6 - t5
     return {k: v * 1000 / repeats for k, v in phases.items()}
 
 
@@ -206,7 +212,16 @@ def main() -> None:
         "of training relative to roundup-3v1, and GCMSA's cost per agent-step over MADDPG's:",
         "",
     ]
-    header = ["preset", "UAVs", "MADDPG ms/update", "GCMSA ms/update", "MADDPG cost", "GCMSA cost", "GCMSA / MADDPG"]
+    header = [
+        "preset",
+        "UAVs",
+        "MADDPG ms/update",
+        "GCMSA ms/update",
+        "GCMSA without the fold",
+        "MADDPG cost",
+        "GCMSA cost",
+        "GCMSA / MADDPG",
+    ]
     lines += table(header, grows)
     lines += footer(
         f"python benchmarks/train_throughput.py --steps {steps} --rounds {args.rounds} --threads {args.threads}",

@@ -39,7 +39,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor, 
 from sb3_roundup.algorithms.joint_buffer import JointReplayBuffer, JointReplayBufferSamples
 from sb3_roundup.atomic import atomic_file
 from sb3_roundup.env.observation import ObservationLayout
-from sb3_roundup.policies.attention import attention_entropy
+from sb3_roundup.policies.attention import SoftAttention, attention_entropy, folding
 from sb3_roundup.policies.base import ActorOutput, CentralisedPolicy, CriticOutput
 
 #: An action this close to +-1 counts as saturated (``train/saturated_actions``, ``saturation_penalty``).
@@ -217,6 +217,8 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         if self.actor_anchor > 0:
             # A frozen copy of the actor the run starts from (``--init-actor`` loads into it too).
             self.anchor_actor = copy.deepcopy(self.actor).requires_grad_(False).eval()
+        networks = [self.policy] if self.anchor_actor is None else [self.policy, self.anchor_actor]
+        self._attentions = [module for net in networks for module in net.modules() if isinstance(module, SoftAttention)]
 
     def _create_aliases(self) -> None:
         self.actor = self.policy.actor
@@ -315,7 +317,7 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         self.replay_buffer.n_steps, self.replay_buffer.gamma = self.n_steps, self.gamma  # type: ignore[union-attr]
 
     def _excluded_save_params(self) -> list[str]:
-        excluded = ["actor", "critic", "actor_target", "critic_target", "anchor_actor", "_env_structure"]
+        excluded = ["actor", "critic", "actor_target", "critic_target", "anchor_actor", "_env_structure", "_attentions"]
         return [*super()._excluded_save_params(), *excluded]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
@@ -327,23 +329,24 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         logs: dict[str, list[float]] = defaultdict(list)
-        for _ in range(gradient_steps):
-            self._n_updates += 1
-            data: JointReplayBufferSamples = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr,assignment]
+        with folding(self._attentions):  # (acting is left on the general path)
+            for _ in range(gradient_steps):
+                self._n_updates += 1
+                data: JointReplayBufferSamples = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr,assignment]
 
-            critic_loss, critic_output = self._critic_loss(data, logs)
-            self._optimise(self.critic, critic_loss)
-            logs["critic_loss"].append(critic_loss.item())
+                critic_loss, critic_output = self._critic_loss(data, logs)
+                self._optimise(self.critic, critic_loss)
+                logs["critic_loss"].append(critic_loss.item())
 
-            if self._n_updates <= self.critic_warmup:  # only the critic learns, under a transferred actor
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-            elif self._n_updates % self.policy_delay == 0:
-                with frozen(self.critic):
-                    actor_loss = self._actor_loss(data, critic_output, logs)
-                    self._optimise(self.actor, actor_loss)
-                logs["actor_loss"].append(actor_loss.item())
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-                polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+                if self._n_updates <= self.critic_warmup:  # only the critic learns, under a transferred actor
+                    polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                elif self._n_updates % self.policy_delay == 0:
+                    with frozen(self.critic):
+                        actor_loss = self._actor_loss(data, critic_output, logs)
+                        self._optimise(self.actor, actor_loss)
+                    logs["actor_loss"].append(actor_loss.item())
+                    polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                    polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         for key, values in logs.items():
