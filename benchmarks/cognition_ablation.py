@@ -3,9 +3,10 @@ budget and seeds, on the easy setting or (``--setting full``) the full roundup-3
 
 Each variant trains as ``benchmarks/easy_learning.py`` trains it (same arenas, warm-up, rate and
 discount) and reports the success rate over 100 evaluation episodes with the cognition metrics
-logged at the end of training: ``train/latent_spread`` (the standard deviation across a batch of the
-global cognition's mean, averaged over latent dimensions: near 0 means one constant latent),
-critic TCD, SCD and local TCD (Eq. 26, 29, 30). Prints a markdown table; ``docs/algorithms.md``
+at the end of training: the latent spread (``train/latent_spread`` of the final model on a replay
+batch: the standard deviation across the batch of the global cognition's mean, averaged over
+latent dimensions; near 0 means one constant latent), and the last update's critic TCD, SCD and
+local TCD (Eq. 26, 29, 30). Prints a markdown table; ``docs/algorithms.md``
 quotes it.
 
     python benchmarks/cognition_ablation.py [--steps 36000] [--seeds 0 1 2]
@@ -33,14 +34,24 @@ COGNITION_VARIANTS = [
     "GCMSA-off-path",
     "GCMSA+decoder",
 ]
-METRICS = ("latent_spread", "tcd_loss", "scd_loss", "local_tcd_loss")
+METRICS = ("latent_spread", "tcd_loss", "scd_loss", "local_tcd_loss")  # the table's order
+
+
+def final_latent_spread(model, batch_size: int = 256) -> float:
+    """``train/latent_spread`` of the trained model, on one batch of its replay buffer. (The logger's
+    value is the first update's after its last dump: diagnostics are computed once per row.)"""
+    data = model.replay_buffer.sample(batch_size)
+    with th.no_grad():
+        cognition = model.critic(data.observations, data.actions).cognition
+    return cognition.mean.std(dim=0).mean().item()
 
 
 def run(name: str, seed: int, steps: int, setting: str) -> tuple[float, ...]:
     model, _ = train(name, seed, steps, setting)
     logged = model.logger.name_to_value
     success = run_episodes("roundup-3v1", model_policy(model), 100, seed=50_000, **SETTINGS[setting][0]).success_rate
-    return (success, *(logged[f"train/{key}"] for key in METRICS))
+    losses = (logged[f"train/{key}"] for key in METRICS if key != "latent_spread")
+    return (success, final_latent_spread(model), *losses)
 
 
 def main() -> None:
