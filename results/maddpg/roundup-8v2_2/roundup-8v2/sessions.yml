@@ -10,3 +10,9 @@
   machine: AMD EPYC, 2 cores
   torch_threads: 1
   device: cpu
+- steps_from: 2779200
+  steps_to: 3200000
+  wall_seconds: 1706.7
+  machine: AMD EPYC, 2 cores
+  torch_threads: 1
+  device: cpu
