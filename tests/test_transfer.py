@@ -14,6 +14,7 @@ from sb3_roundup import GCMSA, MADDPG, make_vec_env
 from sb3_roundup.env.observation import ObservationLayout
 from sb3_roundup.policies.gcmsa import GCMSAActor
 from sb3_roundup.zoo import shipped
+from sb3_roundup.zoo.averaging import average_actor, averaged_model_path
 from sb3_roundup.zoo.compare import finished_run
 from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum, stage_budgets
 from sb3_roundup.zoo.hyperparams import build_experiment
@@ -299,6 +300,25 @@ def test_a_zero_shot_curriculum_evaluates_stage_ones_actor_on_the_preset_untrain
     assert list(results[0].curves[0]["timesteps"]) == [0]  # evaluated once, as transferred
 
 
+def test_an_averaged_zero_shot_curriculum_starts_from_the_mean_of_stage_ones_second_half(tmp_path, monkeypatch):
+    from sb3_roundup.zoo.compare import compare
+
+    averaged = Curriculum("gcmsa", "roundup-4v1", 1.0, 0, average_from=0.5)
+    monkeypatch.setitem(CURRICULA, "zero-shot-averaged", averaged)
+    _, results = compare(["zero-shot-averaged"], "roundup-6v2", 1, 2400, tmp_path, n_episodes=2, verbose=0)
+    first, second = tmp_path / "gcmsa" / "roundup-4v1_1", tmp_path / "gcmsa" / "roundup-6v2_1"
+    kept = sorted(int(path.name.split("_")[2]) for path in (first / "checkpoints").glob("rl_model_*_steps.zip"))
+    assert kept[-1] == 1600 and len(kept) >= 8  # checkpoints every 1/16 of stage 1's 1,600 agent-steps
+    args = yaml.safe_load((second / "roundup-6v2" / "args.yml").read_text())
+    assert args["init_actor"] == str(averaged_model_path(first, "roundup-4v1", 800))
+    actors = [GCMSA.load(first / "checkpoints" / f"rl_model_{steps}_steps.zip").actor for steps in kept if steps >= 800]
+    target = GCMSA.load(second / "roundup-6v2.zip").actor.state_dict()
+    for name, _ in actors[0].named_parameters():
+        mean = th.stack([dict(actor.named_parameters())[name].detach() for actor in actors]).mean(dim=0)
+        assert th.allclose(target[name], mean, atol=1e-6), name
+    assert results[0].runs == [str(second)]
+
+
 def test_a_curriculum_keeps_the_presets_budget_in_episodes():
     curriculum = CURRICULA["gcmsa-curriculum"]
     # 2000 episodes: 500 of 200 steps x 4 UAVs on roundup-4v1, then 1500 of 200 x 6 (or x 8).
@@ -324,6 +344,54 @@ def test_compare_reuses_a_stage_2_run_only_with_the_same_stage_1_actor(tmp_path)
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_800_000, warmup) == plain
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_800_000, warmup, first / "roundup-4v1.zip") == staged
     assert finished_run(tmp_path, "gcmsa", "roundup-6v2", 0, 1_800_000, warmup, tmp_path / "other.zip") is None
+
+
+def test_compare_reuses_the_first_run_by_number_and_for_averaging_one_with_its_checkpoints(tmp_path):
+    def run(number, checkpoints=()):
+        folder = tmp_path / "gcmsa" / f"roundup-4v1_{number}"
+        (folder / "roundup-4v1").mkdir(parents=True)
+        (folder / "roundup-4v1.zip").write_bytes(b"")
+        stored = {"seed": 0, "n_timesteps": 1_600_000, "hyperparams": {}, "env_kwargs": {}, "trained_agent": None}
+        (folder / "roundup-4v1" / "args.yml").write_text(yaml.safe_dump(stored))
+        (folder / "checkpoints").mkdir()
+        for steps in checkpoints:
+            (folder / "checkpoints" / f"rl_model_{steps}_steps.zip").write_bytes(b"")
+        return folder
+
+    second, tenth = run(2, checkpoints=[800_000]), run(10, checkpoints=[800_000, 1_600_000])
+    assert finished_run(tmp_path, "gcmsa", "roundup-4v1", 0, 1_600_000, with_model=True) == second  # not "_10" < "_2"
+    assert finished_run(tmp_path, "gcmsa", "roundup-4v1", 0, 1_600_000, with_model=True, checkpoints_after=800_000) == tenth
+    assert finished_run(tmp_path, "gcmsa", "roundup-4v1", 0, 1_600_000, checkpoints_after=1_000_000) is None
+
+
+def test_the_averaged_actor_is_the_mean_of_the_checkpoints_actors(tmp_path):
+    model, _ = saved(GCMSA, "roundup-4v1", tmp_path)
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    first = {name: value.clone() for name, value in model.actor.state_dict().items()}
+    model.save(run / "checkpoints" / "rl_model_100_steps.zip")
+    with th.no_grad():
+        for parameter in model.actor.parameters():
+            parameter.add_(1.0)
+    model.save(run / "checkpoints" / "rl_model_200_steps.zip")
+    model.save(run / "roundup-4v1.zip")
+    with pytest.raises(ValueError, match=r"1 checkpoint\(s\) from 150 agent-steps on \(it has \[100, 200\]\)"):
+        average_actor(run, "gcmsa", "roundup-4v1", 150)
+    path = average_actor(run, "gcmsa", "roundup-4v1", 100)
+    assert path == averaged_model_path(run, "roundup-4v1", 100)
+    averaged = GCMSA.load(path)
+    floating = [name for name, value in first.items() if value.is_floating_point()]
+    assert floating
+    for name, value in averaged.actor.state_dict().items():
+        expected = first[name] + 0.5 if name in floating and name in dict(model.actor.named_parameters()) else first[name]
+        assert th.allclose(value, expected, atol=1e-6), name
+        assert th.equal(averaged.actor_target.state_dict()[name], value), name
+    stamp = path.stat().st_mtime_ns
+    assert average_actor(run, "gcmsa", "roundup-4v1", 100) == path and path.stat().st_mtime_ns == stamp  # kept, not rewritten
+    with pytest.raises(ValueError, match="no final model"):
+        average_actor(tmp_path / "elsewhere", "gcmsa", "roundup-4v1", 100)
+    with pytest.raises(ValueError, match=r"average_from=1\.0 is invalid"):
+        Curriculum("gcmsa", "roundup-4v1", 1.0, 0, average_from=1.0)
 
 
 def test_a_rehearsal_adds_a_stage_in_the_same_budget_of_episodes():

@@ -28,6 +28,7 @@ from sb3_roundup.atomic import atomic_file, atomic_path
 from sb3_roundup.env.config import make_config
 from sb3_roundup.evaluation import HELDOUT_SEED, model_policy, random_policy, run_episodes
 from sb3_roundup.zoo.algos import ALGOS, VARIANTS
+from sb3_roundup.zoo.averaging import average_actor, checkpoints_from
 from sb3_roundup.zoo.callbacks import read_latest
 from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum, stage_budgets
 from sb3_roundup.zoo.models import load_for_scenario, run_folders
@@ -73,16 +74,22 @@ def finished_run(
     env_kwargs: dict[str, Any] | None = None,
     continued_from: Path | None = None,
     with_model: bool = False,
+    checkpoints_after: int | None = None,
 ) -> Path | None:
-    """A finished run of the same configuration (algo, env, seed, budget, the same ``-params``
-    overrides, ``--init-actor`` and ``--env-kwargs``, by default none, and by default not a
-    ``--trained-agent`` run, or one that continued a model of the run folder ``continued_from``), to reuse.
+    """The first finished run (by run number) of the same configuration (algo, env, seed, budget, the
+    same ``-params`` overrides, ``--init-actor`` and ``--env-kwargs``, by default none, and by default
+    not a ``--trained-agent`` run, or one that continued a model of the run folder ``continued_from``),
+    to reuse.
 
     :param with_model: only a run whose final model is still there (one a later stage starts
-        from); otherwise its held-out record will do."""
-    for run in sorted(run_folders(log_folder, algo, env_id).values()):
+        from); otherwise its held-out record will do.
+    :param checkpoints_after: only a run that also kept two checkpoints or more from this many
+        agent-steps on (one whose actor a later stage averages)."""
+    for _, run in sorted(run_folders(log_folder, algo, env_id).items()):
         args_file = run / env_id / "args.yml"
         kept = (run / f"{env_id}.zip").exists() or (not with_model and (run / HELDOUT_RECORD).exists())
+        if checkpoints_after is not None and len(checkpoints_from(run, checkpoints_after)) < 2:
+            continue
         if not kept or not args_file.exists():
             continue
         args = yaml.safe_load(args_file.read_text())
@@ -270,11 +277,24 @@ def _curriculum_run(
         return train(TrainArgs(algo, env, steps, seed, str(log_folder), eval_freq=frequency, verbose=verbose, **args))
 
     stage_one, first_kwargs = curriculum.stage_one_hyperparams(), curriculum.first_env_kwargs or {}
+    average_from = round(budgets[0] * curriculum.average_from) if curriculum.average_from > 0 else None
     found = finished_run(
-        log_folder, algo, curriculum.first_env, seed, budgets[0], stage_one, env_kwargs=first_kwargs, with_model=True
+        log_folder,
+        algo,
+        curriculum.first_env,
+        seed,
+        budgets[0],
+        stage_one,
+        env_kwargs=first_kwargs,
+        with_model=True,
+        checkpoints_after=average_from,
     )
-    first = stage(curriculum.first_env, budgets[0], found, hyperparams=stage_one, env_kwargs=dict(first_kwargs))
+    # With averaging, stage 1 keeps 16 checkpoints (every 100k agent-steps of roundup-4v1's 1.6M).
+    saves = {"save_freq": max(1, budgets[0] // 16)} if average_from is not None else {}
+    first = stage(curriculum.first_env, budgets[0], found, hyperparams=stage_one, env_kwargs=dict(first_kwargs), **saves)
     init_actor = first / f"{curriculum.first_env}.zip"
+    if average_from is not None:
+        init_actor = average_actor(first, algo, curriculum.first_env, average_from)
     found = finished_run(log_folder, algo, env_id, seed, budgets[1], stage_two, init_actor, rehearsal)
     second = stage(env_id, budgets[1], found, hyperparams=stage_two, init_actor=str(init_actor), env_kwargs=dict(rehearsal))
     if curriculum.rehearsal is None:

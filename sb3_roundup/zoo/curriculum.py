@@ -36,7 +36,10 @@ class Curriculum:
     :param shared_hyperparams: ``-params`` overrides of every stage, stage 1 included (e.g. the
         consistency weights of an ablation); stage 2's own are laid over them.
     :param first_env_kwargs: ``RoundupConfig`` overrides of stage 1 (``--env-kwargs``; e.g. the
-        preset's larger arena), by default none."""
+        preset's larger arena), by default none.
+    :param average_from: stage 2 starts from stage 1's actor averaged over its checkpoints from this
+        share of stage 1's agent-steps on (``sb3_roundup.zoo.averaging``; 0, the default: stage 1's
+        final actor)."""
 
     algo: str
     first_env: str
@@ -49,6 +52,11 @@ class Curriculum:
     hyperparams: dict[str, Any] | None = None
     shared_hyperparams: dict[str, Any] | None = None
     first_env_kwargs: dict[str, Any] | None = None
+    average_from: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.average_from < 1.0:
+            raise ValueError(f"average_from={self.average_from!r} is invalid: must be in [0, 1)")
 
     def stage_one_hyperparams(self) -> dict[str, Any]:
         """The ``-params`` overrides of stage 1."""
@@ -120,6 +128,13 @@ CURRICULA: dict[str, Curriculum] = {
     # other is still to be found: the rest search instead of flying in a pack of six or eight, and
     # the second target is found sooner (docs/results.md, "Four after a target, the rest searching").
     "gcmsa-zero-shot-search": Curriculum("gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_SEARCH_POLICY}),
+    # gcmsa-zero-shot-search with stage 1's actor averaged over the checkpoints of its second half (800k
+    # to 1.6M agent-steps, every 100k): on roundup-6v2's validation episodes each of those checkpoints
+    # scores 0.35-0.71 and their mean actor 0.71-0.78 over three seeds, better than any one of them
+    # (docs/results.md, "One actor for the second half of stage 1").
+    "gcmsa-zero-shot-averaged": Curriculum(
+        "gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_SEARCH_POLICY}, average_from=0.5
+    ),
     # gcmsa-zero-shot-search with stage 1 in the two-target presets' 4 km arena: the 2.5 km actors round up
     # roundup-4v1's one target in that arena in 0.65-0.70 of the episodes, where the scripted
     # controller does 0.89. Worse: trained in the 4 km arena the actor rounds up less there and finds the
