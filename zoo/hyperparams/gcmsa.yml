@@ -45,9 +45,10 @@ roundup-6v2:
   n_timesteps: !!float 2.4e6
   # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
   # From scratch this block learns nothing here in the budget. The shipped model is the curriculum
-  # gcmsa-zero-shot-as-4v1 instead (`sb3-roundup compare gcmsa-zero-shot-as-4v1 --env roundup-6v2`):
-  # the budget's 2000 episodes on roundup-4v1, that actor shown this preset as a roundup-4v1
-  # (docs/results.md, "As many teammates as it learnt with").
+  # gcmsa-zero-shot-averaged instead (`sb3-roundup compare gcmsa-zero-shot-averaged --env roundup-6v2`):
+  # the budget's 2000 episodes on roundup-4v1, the mean of that run's actors over its second half
+  # shown this preset as a roundup-4v1, four UAVs at most after a target while the other is unfound
+  # (docs/results.md, "One actor for the second half of stage 1").
   n_envs: 8
   learning_rate: !!float 1.955e-3
   batch_size: 512
@@ -60,10 +61,10 @@ roundup-8v2:
   n_timesteps: !!float 3.2e6
   # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
   # From scratch this block learns nothing here in the budget. The shipped model is the curriculum
-  # gcmsa-zero-shot-search instead (`sb3-roundup compare gcmsa-zero-shot-search --env roundup-8v2`):
-  # the budget's 2000 episodes on roundup-4v1, that actor shown this preset as a roundup-4v1, four
-  # UAVs at most after a target while the other is unfound (docs/results.md, "Four after a target,
-  # the rest searching").
+  # gcmsa-zero-shot-averaged instead (`sb3-roundup compare gcmsa-zero-shot-averaged --env roundup-8v2`):
+  # the budget's 2000 episodes on roundup-4v1, the mean of that run's actors over its second half
+  # shown this preset as a roundup-4v1, four UAVs at most after a target while the other is unfound
+  # (docs/results.md, "One actor for the second half of stage 1").
   n_envs: 8
   learning_rate: !!float 1.955e-3
   batch_size: 512

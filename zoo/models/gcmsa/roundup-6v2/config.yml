@@ -10,7 +10,7 @@ hyperparams:
   lambda_scd: 0.2
   beta: 0.8
   policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True,
-    length_scale=1.6, nearest_teammates=3)
+    length_scale=1.6, nearest_teammates=3, pursuit_capacity=4)
   n_timesteps: 2400000.0
   train_freq: 1
   gradient_steps: 1
@@ -26,7 +26,7 @@ args:
   hyperparams:
     critic_warmup: 0
     policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True,
-      length_scale=1.6, nearest_teammates=3)
+      length_scale=1.6, nearest_teammates=3, pursuit_capacity=4)
   env_kwargs: {}
   hyperparams_folder: null
   eval_freq: 1
@@ -35,7 +35,7 @@ args:
   save_freq: 50000
   save_replay_buffer: true
   trained_agent: null
-  init_actor: results/gcmsa/roundup-4v1_7/roundup-4v1.zip
+  init_actor: results/gcmsa/roundup-4v1_7/roundup-4v1_averaged_from_800000.zip
   tensorboard_log: null
   progress: false
   device: cpu

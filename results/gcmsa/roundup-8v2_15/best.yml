@@ -1,0 +1,2 @@
+success_rate: 0.94
+timesteps: 0
