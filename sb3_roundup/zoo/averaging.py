@@ -6,7 +6,7 @@ A roundup-4v1 GCMSA actor acting on the two-target presets (the zero-shot curric
 it does there swings from one checkpoint to the next (0.35-0.71 success on roundup-6v2's
 validation episodes over the second half of three stage-1 runs), while on roundup-4v1 itself
 they all round up their target. The mean of the actors of the run's second half, one network
-with the same architecture, does better there than any one of them most of the time
+with the same architecture, did there as well as the best of them or better on each of three runs
 (docs/results.md, "One actor for the second half of stage 1").
 """
 
