@@ -88,9 +88,9 @@ def finished_run(
     for _, run in sorted(run_folders(log_folder, algo, env_id).items()):
         args_file = run / env_id / "args.yml"
         kept = (run / f"{env_id}.zip").exists() or (not with_model and (run / HELDOUT_RECORD).exists())
-        if checkpoints_after is not None and len(checkpoints_from(run, checkpoints_after)) < 2:
-            continue
         if not kept or not args_file.exists():
+            continue
+        if checkpoints_after is not None and len(checkpoints_from(run, checkpoints_after)) < 2:
             continue
         args = yaml.safe_load(args_file.read_text())
         if not (run / HELDOUT_RECORD).exists() and _stopped_early(run / env_id / "sessions.yml", args["n_timesteps"]):

@@ -130,8 +130,8 @@ CURRICULA: dict[str, Curriculum] = {
     "gcmsa-zero-shot-search": Curriculum("gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_SEARCH_POLICY}),
     # gcmsa-zero-shot-search with stage 1's actor averaged over the checkpoints of its second half (800k
     # to 1.6M agent-steps, every 100k): on roundup-6v2's validation episodes each of those checkpoints
-    # scores 0.35-0.71 and their mean actor 0.71-0.78 over three seeds, better than any one of them
-    # (docs/results.md, "One actor for the second half of stage 1").
+    # scores 0.35-0.71 and their mean actor 0.67-0.74 over three seeds, as well as the best of them or
+    # better (docs/results.md, "One actor for the second half of stage 1").
     "gcmsa-zero-shot-averaged": Curriculum(
         "gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_SEARCH_POLICY}, average_from=0.5
     ),
