@@ -319,6 +319,42 @@ def test_an_averaged_zero_shot_curriculum_starts_from_the_mean_of_stage_ones_sec
     assert results[0].runs == [str(second)]
 
 
+def test_compare_redoes_a_curriculum_from_its_records_once_stage_ones_model_is_gone(tmp_path, monkeypatch):
+    import json
+
+    import sb3_roundup.zoo.compare as compare_module
+    from sb3_roundup.evaluation import HELDOUT_SEED
+
+    averaged = Curriculum("gcmsa", "roundup-4v1", 1.0, 0, average_from=0.5)
+    monkeypatch.setitem(CURRICULA, "zero-shot-averaged", averaged)
+
+    def run(name, env_id, n_timesteps, **args):  # a run folder as results/ keeps it: no model, no checkpoints
+        folder = tmp_path / "gcmsa" / name
+        (folder / env_id).mkdir(parents=True)
+        stored = {"seed": 0, "n_timesteps": n_timesteps, "hyperparams": {}, "env_kwargs": {}, "trained_agent": None}
+        (folder / env_id / "args.yml").write_text(yaml.safe_dump(stored | args))
+        np.savez(folder / "evaluations.npz", timesteps=[0], successes=[[1.0, 0.0]], team_rewards=[[-1.0, -5.0]])
+        return folder
+
+    def record(folder, success):
+        record = {"episodes": 2, "seed": HELDOUT_SEED, "success_rate": success, "team_reward": -3.0}
+        (folder / "heldout.json").write_text(json.dumps(record))
+
+    other = run("roundup-4v1_1", "roundup-4v1", 1600)  # finished too, but no stage 2 started from it
+    first = run("roundup-4v1_2", "roundup-4v1", 1600)
+    init_actor = str(averaged_model_path(first, "roundup-4v1", 800))
+    stage_two = averaged.stage_two_hyperparams()
+    record(run("roundup-6v2_1", "roundup-6v2", 0, hyperparams=stage_two, init_actor=init_actor), 0.5)
+    elsewhere = str(averaged_model_path(other, "roundup-4v1", 1200))  # another window: not this curriculum's
+    record(run("roundup-6v2_2", "roundup-6v2", 0, hyperparams=stage_two, init_actor=elsewhere), 1.0)
+    monkeypatch.setattr(compare_module, "train", lambda *args, **kwargs: pytest.fail("nothing should train"))
+
+    _, results = compare_module.compare(["zero-shot-averaged"], "roundup-6v2", 1, 2400, tmp_path, n_episodes=2, verbose=0)
+    assert results[0].runs == [str(tmp_path / "gcmsa" / "roundup-6v2_1")] and results[0].success == [0.5]
+    with pytest.raises(ValueError, match="keeps='all' is invalid"):
+        next(compare_module.matching_runs(tmp_path, "gcmsa", "roundup-4v1", 0, 1600, keeps="all"))
+
+
 def test_a_curriculum_keeps_the_presets_budget_in_episodes():
     curriculum = CURRICULA["gcmsa-curriculum"]
     # 2000 episodes: 500 of 200 steps x 4 UAVs on roundup-4v1, then 1500 of 200 x 6 (or x 8).

@@ -16,6 +16,7 @@ spans): how early it learns, which the final score cannot show once every learne
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,7 @@ from sb3_roundup.atomic import atomic_file, atomic_path
 from sb3_roundup.env.config import make_config
 from sb3_roundup.evaluation import HELDOUT_SEED, model_policy, random_policy, run_episodes
 from sb3_roundup.zoo.algos import ALGOS, VARIANTS
-from sb3_roundup.zoo.averaging import average_actor, checkpoints_from
+from sb3_roundup.zoo.averaging import average_actor, averaged_model_path, checkpoints_from
 from sb3_roundup.zoo.callbacks import read_latest
 from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum, stage_budgets
 from sb3_roundup.zoo.models import load_for_scenario, run_folders
@@ -79,21 +80,48 @@ def finished_run(
     """The first finished run (by run number) of the same configuration (algo, env, seed, budget, the
     same ``-params`` overrides, ``--init-actor`` and ``--env-kwargs``, by default none, and by default
     not a ``--trained-agent`` run, or one that continued a model of the run folder ``continued_from``),
-    to reuse.
+    to reuse: one that kept its final model or its held-out record.
 
     :param with_model: only a run whose final model is still there (one a later stage starts
         from); otherwise its held-out record will do.
     :param checkpoints_after: only a run that also kept two checkpoints or more from this many
         agent-steps on (one whose actor a later stage averages)."""
+    keeps = "model" if with_model else "record"
+    runs = matching_runs(
+        log_folder, algo, env_id, seed, n_timesteps, hyperparams, init_actor, env_kwargs, continued_from, keeps
+    )
+    if checkpoints_after is not None:  # (checked last: it lists a folder)
+        runs = (run for run in runs if len(checkpoints_from(run, checkpoints_after)) >= 2)
+    return next(runs, None)
+
+
+def matching_runs(
+    log_folder: Path,
+    algo: str,
+    env_id: str,
+    seed: int,
+    n_timesteps: int | None,
+    hyperparams: dict[str, Any] | None = None,
+    init_actor: Path | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    continued_from: Path | None = None,
+    keeps: str = "record",
+) -> Iterator[Path]:
+    """The finished runs of a configuration (as :func:`finished_run` matches it), by run number.
+
+    :param keeps: what a run must still hold: ``"model"`` (its final model), ``"record"`` (its final
+        model or its held-out record) or ``"nothing"`` (a finished run, whatever it kept: a stage
+        whose later stage is what a comparison reads)."""
+    if keeps not in ("model", "record", "nothing"):
+        raise ValueError(f"keeps={keeps!r} is invalid: must be 'model', 'record' or 'nothing'")
     for _, run in sorted(run_folders(log_folder, algo, env_id).items()):
-        args_file = run / env_id / "args.yml"
-        kept = (run / f"{env_id}.zip").exists() or (not with_model and (run / HELDOUT_RECORD).exists())
+        args_file, record = run / env_id / "args.yml", run / HELDOUT_RECORD
+        has_model = (run / f"{env_id}.zip").exists()
+        kept = has_model or (keeps == "record" and record.exists()) or keeps == "nothing"
         if not kept or not args_file.exists():
             continue
-        if checkpoints_after is not None and len(checkpoints_from(run, checkpoints_after)) < 2:
-            continue
         args = yaml.safe_load(args_file.read_text())
-        if not (run / HELDOUT_RECORD).exists() and _stopped_early(run / env_id / "sessions.yml", args["n_timesteps"]):
+        if not record.exists() and _stopped_early(run / env_id / "sessions.yml", args["n_timesteps"]):
             continue  # a Ctrl-C also writes the model: resume it (train --resume) rather than reuse it
         same = (
             args["seed"] == seed
@@ -103,8 +131,7 @@ def finished_run(
             and _same_file(args.get("init_actor"), init_actor)
         )
         if same and (n_timesteps is None or args["n_timesteps"] == n_timesteps):
-            return run
-    return None
+            yield run
 
 
 def _stopped_early(sessions_file: Path, n_timesteps: int) -> bool:
@@ -289,6 +316,12 @@ def _curriculum_run(
         with_model=True,
         checkpoints_after=average_from,
     )
+    if found is None:
+        recorded = _recorded_last_stage(curriculum, log_folder, env_id, seed, budgets, average_from)
+        if recorded is not None:
+            if verbose:
+                print(f"reusing {recorded} (held-out record; its stage 1 kept no model)")
+            return recorded
     # With averaging, stage 1 keeps 16 checkpoints (every 100k agent-steps of roundup-4v1's 1.6M).
     saves = {"save_freq": max(1, budgets[0] // 16)} if average_from is not None else {}
     first = stage(curriculum.first_env, budgets[0], found, hyperparams=stage_one, env_kwargs=dict(first_kwargs), **saves)
@@ -306,6 +339,31 @@ def _curriculum_run(
     if latest is None:
         raise ValueError(f"{second} has no checkpoint (checkpoints/latest.yml) for its last stage to continue")
     return stage(env_id, budgets[2], None, trained_agent=str(second / "checkpoints" / latest["model"]))
+
+
+def _recorded_last_stage(
+    curriculum: Curriculum, log_folder: Path, env_id: str, seed: int, budgets: list[int], average_from: int | None
+) -> Path | None:
+    """The last stage of ``curriculum`` for ``seed``, from a stage 1 whose model and checkpoints are
+    gone (``results/`` keeps run folders without them): a comparison is then redone from the last
+    stage's held-out record, which names the actor it started from, rather than trained again."""
+    algo, first_env = curriculum.algo, curriculum.first_env
+    stage_one, first_kwargs = curriculum.stage_one_hyperparams(), curriculum.first_env_kwargs or {}
+    for first in matching_runs(
+        log_folder, algo, first_env, seed, budgets[0], stage_one, env_kwargs=first_kwargs, keeps="nothing"
+    ):
+        init_actor = (
+            first / f"{first_env}.zip" if average_from is None else averaged_model_path(first, first_env, average_from)
+        )
+        second = finished_run(
+            log_folder, algo, env_id, seed, budgets[1], curriculum.stage_two_hyperparams(), init_actor, curriculum.rehearsal
+        )
+        if second is not None and curriculum.rehearsal is None:
+            return second
+        third = None if second is None else finished_run(log_folder, algo, env_id, seed, budgets[2], continued_from=second)
+        if third is not None:
+            return third
+    return None
 
 
 def success_over_training(curve: dict[str, np.ndarray]) -> float:
