@@ -213,8 +213,11 @@ def test_a_trained_agent_continues_with_the_replay_buffer_saved_beside_it(tmp_pa
     # -params given are laid over the saved hyperparameters, except those of its networks and buffer.
     changed = [*QUICK[:2], "--eval-freq", "0", "-params", "n_envs:2", "saturation_penalty:0.5", "learning_rate:1.0e-4"]
     main(["train", "maddpg", "-n", "600", "-f", str(tmp_path), "-i", str(first / "roundup-3v1.zip"), *changed])
-    assert "with an empty replay buffer" in capsys.readouterr().out
+    saved = MADDPG.load(first / "roundup-3v1.zip")
+    starts = saved.num_timesteps + saved.learning_starts  # it refills learning_starts transitions first
+    assert f"with an empty replay buffer: updates start at {starts:,} agent-steps" in capsys.readouterr().out
     third = MADDPG.load(tmp_path / "maddpg" / "roundup-3v1_3" / "roundup-3v1.zip")
+    assert third.learning_starts == starts
     assert third.saturation_penalty == 0.5 and third.learning_rate == 1e-4
     with pytest.raises(SystemExit, match="2"):
         main(["train", "maddpg", "-i", str(first / "roundup-3v1.zip"), "-f", str(tmp_path), "-params", "buffer_size:100"])

@@ -170,7 +170,12 @@ def _new_model(args: TrainArgs, experiment: Experiment, env: VecEnv) -> BaseAlgo
             buffer = saved_replay_buffer(Path(args.trained_agent))
             if buffer is not None:
                 model.load_replay_buffer(buffer)
-            with_buffer = f", with its replay buffer {buffer}" if buffer is not None else ", with an empty replay buffer"
+                with_buffer = f", with its replay buffer {buffer}"
+            else:
+                # As a fresh run does, it collects learning_starts transitions before its first update,
+                # rather than training at once on the first few (its step count is past learning_starts).
+                model.learning_starts += model.num_timesteps
+                with_buffer = f", with an empty replay buffer: updates start at {model.learning_starts:,} agent-steps"
         print(f"continuing from {args.trained_agent} ({model.num_timesteps:,} agent-steps){with_buffer}")
         return model
     model = cls(
