@@ -1,0 +1,2 @@
+success_rate: 0.66
+timesteps: 0

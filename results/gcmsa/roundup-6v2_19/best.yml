@@ -1,0 +1,2 @@
+success_rate: 0.58
+timesteps: 0

@@ -1,0 +1,2 @@
+success_rate: 0.88
+timesteps: 0

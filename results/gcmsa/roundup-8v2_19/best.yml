@@ -1,0 +1,2 @@
+success_rate: 0.82
+timesteps: 0
