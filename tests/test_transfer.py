@@ -352,7 +352,7 @@ def test_compare_redoes_a_curriculum_from_its_records_once_stage_ones_model_is_g
     _, results = compare_module.compare(["zero-shot-averaged"], "roundup-6v2", 1, 2400, tmp_path, n_episodes=2, verbose=0)
     assert results[0].runs == [str(tmp_path / "gcmsa" / "roundup-6v2_1")] and results[0].success == [0.5]
     with pytest.raises(ValueError, match="keeps='all' is invalid"):
-        next(compare_module.matching_runs(tmp_path, "gcmsa", "roundup-4v1", 0, 1600, keeps="all"))
+        next(compare_module.finished_runs(tmp_path, "gcmsa", "roundup-4v1", 0, 1600, keeps="all"))
 
 
 def test_a_curriculum_keeps_the_presets_budget_in_episodes():

@@ -64,38 +64,14 @@ def mean_interval(values: list[float] | np.ndarray, seed: int = 0) -> tuple[floa
     return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
-def finished_run(
-    log_folder: Path,
-    algo: str,
-    env_id: str,
-    seed: int,
-    n_timesteps: int | None,
-    hyperparams: dict[str, Any] | None = None,
-    init_actor: Path | None = None,
-    env_kwargs: dict[str, Any] | None = None,
-    continued_from: Path | None = None,
-    with_model: bool = False,
-    checkpoints_after: int | None = None,
-) -> Path | None:
-    """The first finished run (by run number) of the same configuration (algo, env, seed, budget, the
-    same ``-params`` overrides, ``--init-actor`` and ``--env-kwargs``, by default none, and by default
-    not a ``--trained-agent`` run, or one that continued a model of the run folder ``continued_from``),
-    to reuse: one that kept its final model or its held-out record.
-
-    :param with_model: only a run whose final model is still there (one a later stage starts
-        from); otherwise its held-out record will do.
-    :param checkpoints_after: only a run that also kept two checkpoints or more from this many
-        agent-steps on (one whose actor a later stage averages)."""
-    keeps = "model" if with_model else "record"
-    runs = matching_runs(
-        log_folder, algo, env_id, seed, n_timesteps, hyperparams, init_actor, env_kwargs, continued_from, keeps
-    )
-    if checkpoints_after is not None:  # (checked last: it lists a folder)
-        runs = (run for run in runs if len(checkpoints_from(run, checkpoints_after)) >= 2)
-    return next(runs, None)
+def finished_run(*args: Any, with_model: bool = False, **kwargs: Any) -> Path | None:
+    """The first of :func:`finished_runs` (by run number), to reuse: by default one that kept its
+    final model or its held-out record, with ``with_model`` only one whose final model is still
+    there (one a later stage starts from)."""
+    return next(finished_runs(*args, keeps="model" if with_model else "record", **kwargs), None)
 
 
-def matching_runs(
+def finished_runs(
     log_folder: Path,
     algo: str,
     env_id: str,
@@ -106,12 +82,17 @@ def matching_runs(
     env_kwargs: dict[str, Any] | None = None,
     continued_from: Path | None = None,
     keeps: str = "record",
+    checkpoints_after: int | None = None,
 ) -> Iterator[Path]:
-    """The finished runs of a configuration (as :func:`finished_run` matches it), by run number.
+    """The finished runs (by run number) of the same configuration: algo, env, seed, budget, the
+    same ``-params`` overrides, ``--init-actor`` and ``--env-kwargs``, by default none, and by default
+    not a ``--trained-agent`` run, or one that continued a model of the run folder ``continued_from``.
 
     :param keeps: what a run must still hold: ``"model"`` (its final model), ``"record"`` (its final
         model or its held-out record) or ``"nothing"`` (a finished run, whatever it kept: a stage
-        whose later stage is what a comparison reads)."""
+        whose later stage is what a comparison reads).
+    :param checkpoints_after: only a run that also kept two checkpoints or more from this many
+        agent-steps on (one whose actor a later stage averages)."""
     if keeps not in ("model", "record", "nothing"):
         raise ValueError(f"keeps={keeps!r} is invalid: must be 'model', 'record' or 'nothing'")
     for _, run in sorted(run_folders(log_folder, algo, env_id).items()):
@@ -129,8 +110,10 @@ def matching_runs(
             and (args["env_kwargs"] or {}) == (env_kwargs or {})
             and _inside(args["trained_agent"], continued_from)
             and _same_file(args.get("init_actor"), init_actor)
+            and (n_timesteps is None or args["n_timesteps"] == n_timesteps)
         )
-        if same and (n_timesteps is None or args["n_timesteps"] == n_timesteps):
+        # The checkpoints last: it lists a folder.
+        if same and (checkpoints_after is None or len(checkpoints_from(run, checkpoints_after)) >= 2):
             yield run
 
 
@@ -349,7 +332,7 @@ def _recorded_last_stage(
     stage's held-out record, which names the actor it started from, rather than trained again."""
     algo, first_env = curriculum.algo, curriculum.first_env
     stage_one, first_kwargs = curriculum.stage_one_hyperparams(), curriculum.first_env_kwargs or {}
-    for first in matching_runs(
+    for first in finished_runs(
         log_folder, algo, first_env, seed, budgets[0], stage_one, env_kwargs=first_kwargs, keeps="nothing"
     ):
         init_actor = (
