@@ -97,8 +97,7 @@ def finished_runs(
         raise ValueError(f"keeps={keeps!r} is invalid: must be 'model', 'record' or 'nothing'")
     for _, run in sorted(run_folders(log_folder, algo, env_id).items()):
         args_file, record = run / env_id / "args.yml", run / HELDOUT_RECORD
-        has_model = (run / f"{env_id}.zip").exists()
-        kept = has_model or (keeps == "record" and record.exists()) or keeps == "nothing"
+        kept = keeps == "nothing" or (run / f"{env_id}.zip").exists() or (keeps == "record" and record.exists())
         if not kept or not args_file.exists():
             continue
         args = yaml.safe_load(args_file.read_text())
