@@ -135,7 +135,8 @@ def test_a_killed_run_resumes_in_place_without_a_seam(tmp_path):
     assert killed_at < 3600 and not (folder / "roundup-3v1.zip").exists()
     sessions_file = folder / "roundup-3v1" / "sessions.yml"
     (killed,) = yaml.safe_load(sessions_file.read_text())  # the killed session's time, to its last checkpoint
-    assert killed["steps_from"] == 0 and killed["steps_to"] == killed_at and killed["wall_seconds"] > 0
+    # (or one checkpoint further, if the kill fell between the session's record and latest.yml)
+    assert killed["steps_from"] == 0 and killed["steps_to"] >= killed_at and killed["wall_seconds"] > 0
 
     done = subprocess.run(cli("train", "maddpg", "--resume", str(folder)), capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -149,7 +150,8 @@ def test_a_killed_run_resumes_in_place_without_a_seam(tmp_path):
     assert (np.diff(steps) > 0).all() and steps[-1] == model.num_timesteps  # one curve, no repeated points
     assert (np.diff(steps)[:-1] >= 600).all() and (np.diff(steps)[:-1] < 650).all()  # evenly spaced across the kill
     first, resumed = yaml.safe_load(sessions_file.read_text())
-    assert first == killed and (resumed["steps_from"], resumed["steps_to"]) == (killed_at, model.num_timesteps)
+    assert first == {**killed, "steps_to": killed_at}  # the killed session ends where the resumed one begins
+    assert (resumed["steps_from"], resumed["steps_to"]) == (killed_at, model.num_timesteps)
     latest = yaml.safe_load((folder / "checkpoints" / "latest.yml").read_text())
     assert latest["timesteps"] == model.num_timesteps
     buffers = list((folder / "checkpoints").glob("*replay_buffer*"))
@@ -401,3 +403,12 @@ def test_a_session_record_drops_the_sessions_a_resume_from_an_earlier_checkpoint
     first, this = yaml.safe_load(path.read_text())
     assert first == {"steps_from": 0, "steps_to": 100}
     assert (this["steps_from"], this["steps_to"], this["torch_threads"]) == (100, 180, 1) and this["wall_seconds"] >= 0
+
+
+def test_a_session_record_ends_a_session_killed_past_its_checkpoint_where_the_resume_begins(tmp_path):
+    path = tmp_path / "sessions.yml"  # killed after recording its checkpoint at 200, before latest.yml named it
+    path.write_text(yaml.safe_dump([{"steps_from": 0, "steps_to": 200, "wall_seconds": 9.0}]))
+    SessionRecord(path, 100, TrainArgs("maddpg", "roundup-3v1")).write(150)  # resumed from the checkpoint at 100
+    first, this = yaml.safe_load(path.read_text())
+    assert first == {"steps_from": 0, "steps_to": 100, "wall_seconds": 9.0}
+    assert (this["steps_from"], this["steps_to"]) == (100, 150)

@@ -132,7 +132,9 @@ class ResumableCheckpoint(BaseCallback):
 
     Each file is written atomically and ``latest.yml`` last, so a run killed at any moment leaves a
     complete checkpoint that ``latest.yml`` names. Every model checkpoint is kept; only the newest
-    replay buffer is (they are large). ``on_save(steps)``, if given, runs after each checkpoint.
+    replay buffer is (they are large). ``on_save(steps)``, if given, runs once a checkpoint's files
+    are written, just before ``latest.yml`` names them: what it records is then never behind the
+    checkpoint a killed run resumes from (at most one checkpoint ahead, if killed in between).
     """
 
     def __init__(
@@ -169,12 +171,12 @@ class ResumableCheckpoint(BaseCallback):
         if self.save_replay_buffer and hasattr(self.model, "replay_buffer"):
             entry["replay_buffer"] = f"rl_model_replay_buffer_{steps}_steps.pkl"
             save_replay_buffer(self.model, self.folder / entry["replay_buffer"])
+        if self.on_save is not None:
+            self.on_save(int(steps))
         with atomic_file(self.folder / LATEST, mode="w") as file:
             yaml.safe_dump(entry, file)
         if previous and previous.get("replay_buffer") and previous["replay_buffer"] != entry["replay_buffer"]:
             (self.folder / previous["replay_buffer"]).unlink(missing_ok=True)
-        if self.on_save is not None:
-            self.on_save(int(steps))
         if self.verbose:
             print(f"checkpoint at {steps:,} agent-steps in {self.folder}", flush=True)
         return entry

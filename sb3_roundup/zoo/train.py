@@ -289,11 +289,14 @@ class SessionRecord:
     """This session's entry of ``sessions.yml`` (steps trained, wall time, machine: what a model card
     reports), rewritten at every checkpoint and at the end, so that a run killed mid-session still
     says how long it trained up to the checkpoint it resumes from. Sessions that began at or after
-    the step this one starts from were undone by resuming from an earlier checkpoint and are dropped."""
+    the step this one starts from were undone by resuming from an earlier checkpoint and are dropped;
+    one that ran past it (killed between writing this record and ``latest.yml``) ends where this one
+    begins."""
 
     def __init__(self, path: Path, steps_from: int, args: TrainArgs) -> None:
         sessions = read_sessions(path)
-        self.earlier = [entry for entry in sessions if entry["steps_from"] < steps_from]
+        earlier = [entry for entry in sessions if entry["steps_from"] < steps_from]
+        self.earlier = [{**entry, "steps_to": min(entry["steps_to"], int(steps_from))} for entry in earlier]
         self.path, self.steps_from, self.args, self.start = path, int(steps_from), args, time.perf_counter()
 
     def write(self, steps_to: int) -> None:
