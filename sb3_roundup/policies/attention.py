@@ -14,8 +14,9 @@ from torch import nn
 #: :func:`folding`. It does fewer multiply-adds at any count, but part of them as batched products
 #: of tiny matrices, which torch runs slowly on CPU: GCMSA's update (batch 256) is 5%, 14% and 13%
 #: faster with it on roundup-4v1, 6v2 and 8v2 (5, 8 and 10 tokens per UAV; BENCHMARKS.md, the column
-#: without the fold) and no faster on roundup-3v1's 4.
-FOLD_FROM_TOKENS = 5
+#: without the fold). At roundup-3v1's 4 it is about even on a third-generation EPYC and 2-13%
+#: faster per agent-step on a fourth-generation one (BENCHMARKS.md), so it starts at 4.
+FOLD_FROM_TOKENS = 4
 
 
 class SoftAttention(nn.Module):
