@@ -1,8 +1,8 @@
 """From how many tokens the actor's attention should fold inside the updates (``FOLD_FROM_TOKENS``):
 MADDPG and GCMSA with the fold from each threshold asked for, trained in turns in one process
 (``train_throughput.timed_in_turns``), as the first table of ``train_throughput.py`` times them.
-Each GCMSA model is the same warmed-up model; only the threshold differs while it trains, so the
-difference is the fold's alone (the fold changes the update's arithmetic order, not what it
+The GCMSA models are warmed up alike (same seed, same steps); only the threshold differs while
+they train, so the difference is the fold's alone (the fold changes the update's arithmetic order, not what it
 computes: ``tests/test_attention.py``). Writes the table into ``BENCHMARKS.md`` between the
 ``fold-threshold`` markers.
 
