@@ -264,6 +264,27 @@ def test_evaluate_enjoy_compare_and_plot_a_trained_run(tmp_path, capsys):
         main(["plot", str(tmp_path / "maddpg" / "roundup-3v1_1"), "-o", str(out)])  # never overwritten silently
 
 
+def test_a_heldout_record_scores_its_model_by_content_not_by_file_time(tmp_path):
+    import hashlib
+
+    from sb3_roundup.zoo.compare import record_is_current
+
+    model, record_file = tmp_path / "roundup-3v1.zip", tmp_path / "heldout.json"
+    model.write_bytes(b"weights")
+    record_file.write_text("{}")
+    record = {"model_sha256": hashlib.sha256(b"weights").hexdigest()}
+    os.utime(model, (2e9, 2e9))  # a copy that made the model look newer than its record
+    assert record_is_current(record, record_file, model)
+    model.write_bytes(b"other weights")
+    os.utime(model, (1e9, 1e9))  # a restored model that looks older than the record
+    assert not record_is_current(record, record_file, model)
+    assert record_is_current({}, record_file, model)  # a record from before the digest: by file time
+    os.utime(model, (2e9, 2e9))
+    assert not record_is_current({}, record_file, model)
+    model.unlink()
+    assert record_is_current(record, record_file, model)  # a run kept without its model
+
+
 def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     from sb3_roundup.zoo.compare import compare, finished_run, mean_interval
     from sb3_roundup.zoo.shipped import ship

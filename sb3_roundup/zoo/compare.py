@@ -15,6 +15,7 @@ spans): how early it learns, which the final score cannot show once every learne
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -136,16 +137,34 @@ def _inside(model: str | None, run: Path | None) -> bool:
     return Path(model).resolve().is_relative_to(run.resolve())
 
 
+def _model_digest(model_file: Path) -> str:
+    return hashlib.sha256(model_file.read_bytes()).hexdigest()
+
+
+def record_is_current(record: dict[str, Any], record_file: Path, model_file: Path) -> bool:
+    """Whether a held-out record scores the model now in ``model_file`` (or the model is gone).
+
+    A record names its model by content (``model_sha256``), so a copied, restored or retrained model
+    is told apart whatever its file's time; a record from before it did falls back to the file times
+    (no newer model than the record)."""
+    if not model_file.exists():
+        return True
+    if "model_sha256" in record:
+        return record["model_sha256"] == _model_digest(model_file)
+    return model_file.stat().st_mtime <= record_file.stat().st_mtime
+
+
 def heldout_score(run: Path, algo: str, env_id: str, n_episodes: int) -> tuple[float, float]:
     """Success rate and mean team reward of a run's final model on the held-out episodes.
 
     The score is kept in ``<run>/heldout.json``, with every episode's outcome, and read from there
-    while it is for the same episodes and no newer than the model; so a comparison can be redone
-    from run folders kept without their models (``docs/results.md``)."""
+    while it is for the same episodes and the same model (:func:`record_is_current`); so a
+    comparison can be redone from run folders kept without their models (``docs/results.md``)."""
     record_file, model_file = run / HELDOUT_RECORD, run / f"{env_id}.zip"
-    if record_file.exists() and (not model_file.exists() or model_file.stat().st_mtime <= record_file.stat().st_mtime):
+    if record_file.exists():
         record = json.loads(record_file.read_text())
-        if record["episodes"] == n_episodes and record["seed"] == HELDOUT_SEED:
+        same_episodes = record["episodes"] == n_episodes and record["seed"] == HELDOUT_SEED
+        if same_episodes and record_is_current(record, record_file, model_file):
             return record["success_rate"], record["team_reward"]
     if not model_file.exists():
         raise ValueError(f"{run} has neither its model {model_file.name} nor a held-out record for {n_episodes} episodes")
@@ -154,6 +173,7 @@ def heldout_score(run: Path, algo: str, env_id: str, n_episodes: int) -> tuple[f
     record = {
         "episodes": n_episodes,
         "seed": HELDOUT_SEED,
+        "model_sha256": _model_digest(model_file),
         "success_rate": episodes.success_rate,
         "team_reward": float(episodes.team_reward.mean()),
         "successes": episodes.success.astype(int).tolist(),
