@@ -10,6 +10,8 @@ success rates as a markdown table:
     python benchmarks/checkpoint_averaging.py results/gcmsa/roundup-4v1_7 results/gcmsa/roundup-4v1_6 \\
         --env roundup-6v2 --episodes 150 --from-steps 800000 1200000
 
+``--means-only`` plays the averaged actors alone (for long samples of a few windows).
+
 Used in docs/results.md ("One actor for the second half of stage 1").
 """
 
@@ -57,27 +59,35 @@ def main() -> None:
     parser.add_argument("--from-steps", type=int, nargs="+", default=[800_000], help="average from each of these on")
     parser.add_argument("--actor-options", default=json.dumps(SEARCH_OPTIONS), metavar="JSON")
     parser.add_argument("--heldout", action="store_true", help="play the held-out episodes, not the training-time ones")
+    parser.add_argument(
+        "--means-only", action="store_true", help="play the averaged actors only (not each checkpoint, nor the final actor)"
+    )
     args = parser.parse_args()
     options, seed = json.loads(args.actor_options), HELDOUT_SEED if args.heldout else EVAL_SEED
     start = min(args.from_steps)
     episodes = f"{args.episodes} {'held-out ' if args.heldout else ''}episodes (episode k seeded {seed:,} + k)"
     print(f"{args.env}, {episodes}, actor options {options}")
     averaged = [f"mean actor from {steps:,}" for steps in args.from_steps]
-    print(f"| run | each checkpoint from {start:,} on | final actor | final actor target | {' | '.join(averaged)} |")
-    print("|---|---|---:|---:|" + "---:|" * len(averaged))
+    singles = [] if args.means_only else [f"each checkpoint from {start:,} on", "final actor", "final actor target"]
+    print(f"| run | {' | '.join(singles + averaged)} |")
+    print("|---|" + ("---|---:|---:|" if singles else "") + "---:|" * len(averaged))
     for run in args.runs:
-        each = [success(path, args.env, options, args.episodes, seed) for path in checkpoints_from(run, start).values()]
-        final = run / "roundup-4v1.zip"
-        cells = [
-            " / ".join(f"{s:.2f}" for s in each),
-            f"{success(final, args.env, options, args.episodes, seed):.2f}",
-            f"{success(final, args.env, options, args.episodes, seed, 'actor_target'):.2f}",
-            *(
-                f"{success(average_actor(run, 'gcmsa', 'roundup-4v1', steps), args.env, options, args.episodes, seed):.2f}"
-                for steps in args.from_steps
-            ),
-        ]
+        cells = [] if args.means_only else single_actors(run, args.env, options, args.episodes, seed, start)
+        for steps in args.from_steps:
+            mean_actor = average_actor(run, "gcmsa", "roundup-4v1", steps)
+            cells.append(f"{success(mean_actor, args.env, options, args.episodes, seed):.2f}")
         print(f"| {run} | {' | '.join(cells)} |", flush=True)
+
+
+def single_actors(run: Path, env_id: str, options: dict, episodes: int, seed: int, start: int) -> list[str]:
+    """The cells of each checkpoint's actor from ``start`` on, the final actor and its target."""
+    each = [success(path, env_id, options, episodes, seed) for path in checkpoints_from(run, start).values()]
+    final = run / "roundup-4v1.zip"
+    return [
+        " / ".join(f"{s:.2f}" for s in each),
+        f"{success(final, env_id, options, episodes, seed):.2f}",
+        f"{success(final, env_id, options, episodes, seed, 'actor_target'):.2f}",
+    ]
 
 
 if __name__ == "__main__":
