@@ -187,8 +187,42 @@ def test_ctrl_c_or_sigterm_saves_the_model_and_a_checkpoint_and_exits_cleanly(tm
     model = MADDPG.load(folder / "roundup-3v1.zip")
     latest = yaml.safe_load((folder / "checkpoints" / "latest.yml").read_text())
     assert latest["timesteps"] == model.num_timesteps < 100000
+    assert latest["model"] == f"rl_model_{model.num_timesteps}_steps_interrupted.zip"  # not a periodic checkpoint
     assert (folder / "checkpoints" / latest["replay_buffer"]).exists()
     assert os.stat(folder / "roundup-3v1.zip").st_size > 0
+
+
+def test_checkpoints_stay_on_their_grid_across_an_interrupted_session(tmp_path, monkeypatch):
+    from sb3_roundup.zoo import callbacks
+    from sb3_roundup.zoo.averaging import checkpoints_from
+
+    monkeypatch.setattr(callbacks, "save_model", lambda model, path: path.write_bytes(b"model"))
+
+    class Model:
+        num_timesteps = 0
+
+    def session() -> callbacks.ResumableCheckpoint:
+        checkpoint = callbacks.ResumableCheckpoint(tmp_path / "checkpoints", 100, save_replay_buffer=False)
+        checkpoint.model = Model()
+        return checkpoint
+
+    def rollout_end(checkpoint, steps: int) -> None:
+        checkpoint.model.num_timesteps = checkpoint.num_timesteps = steps
+        checkpoint._on_rollout_end()
+
+    (tmp_path / "checkpoints").mkdir()
+    first = session()
+    for steps in (48, 96, 144, 192, 240):
+        rollout_end(first, steps)
+    first.model.num_timesteps = 264
+    first.save(interrupted=True)  # Ctrl-C, or the end of a session
+    resumed = session()
+    assert resumed.last_save == 264
+    for steps in (288, 312, 336, 384, 408):
+        rollout_end(resumed, steps)
+    assert list(checkpoints_from(tmp_path, 0)) == [144, 240, 312, 408]  # the first rollout end past each 100
+    assert (tmp_path / "checkpoints" / "rl_model_264_steps_interrupted.zip").exists()  # kept, and not averaged
+    assert callbacks.read_latest(tmp_path / "checkpoints")["model"] == "rl_model_408_steps.zip"
 
 
 def test_a_trained_agent_continues_with_the_replay_buffer_saved_beside_it(tmp_path, capsys):

@@ -135,6 +135,12 @@ class ResumableCheckpoint(BaseCallback):
     replay buffer is (they are large). ``on_save(steps)``, if given, runs once a checkpoint's files
     are written, just before ``latest.yml`` names them: what it records is then never behind the
     checkpoint a killed run resumes from (at most one checkpoint ahead, if killed in between).
+
+    The periodic checkpoints stay on their grid (the first rollout end at or past each multiple of
+    ``save_freq``) across an interrupted session, so a resumed run keeps the checkpoints an
+    uninterrupted one would; the checkpoint of the interruption itself (``save(interrupted=True)``)
+    is named ``rl_model_<steps>_steps_interrupted.zip``, which resumes the run but is not one of
+    the periodic ones that ``--load-checkpoint`` lists and :mod:`sb3_roundup.zoo.averaging` averages.
     """
 
     def __init__(
@@ -157,19 +163,21 @@ class ResumableCheckpoint(BaseCallback):
     def _on_rollout_end(self) -> None:
         # At the end of a rollout, not on a step: SB3 stores a step's transition after the step's
         # callbacks, so a buffer saved there would lack it and a resumed run would lose it.
-        if self.save_freq > 0 and self.num_timesteps - self.last_save >= self.save_freq:
+        if self.save_freq > 0 and self.num_timesteps // self.save_freq > self.last_save // self.save_freq:
             self.save()
 
-    def save(self) -> dict[str, Any]:
-        """Write a checkpoint at the current step and return what ``latest.yml`` now says."""
+    def save(self, interrupted: bool = False) -> dict[str, Any]:
+        """Write a checkpoint at the current step and return what ``latest.yml`` now says;
+        ``interrupted``: the checkpoint of a session stopped between two periodic ones."""
         # The model's count, not the callback's copy: after a Ctrl-C between a step and its callbacks
         # the copy lags, and the checkpoint would be named for a step the model has gone past.
         self.last_save = steps = self.model.num_timesteps
         previous = read_latest(self.folder)
-        entry: dict[str, Any] = {"timesteps": int(steps), "model": f"rl_model_{steps}_steps.zip", "replay_buffer": None}
+        name = f"{steps}_steps_interrupted" if interrupted else f"{steps}_steps"
+        entry: dict[str, Any] = {"timesteps": int(steps), "model": f"rl_model_{name}.zip", "replay_buffer": None}
         save_model(self.model, self.folder / entry["model"])
         if self.save_replay_buffer and hasattr(self.model, "replay_buffer"):
-            entry["replay_buffer"] = f"rl_model_replay_buffer_{steps}_steps.pkl"
+            entry["replay_buffer"] = f"rl_model_replay_buffer_{name}.pkl"
             save_replay_buffer(self.model, self.folder / entry["replay_buffer"])
         if self.on_save is not None:
             self.on_save(int(steps))

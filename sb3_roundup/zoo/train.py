@@ -8,7 +8,8 @@ touched) holds::
     evaluations.npz           every evaluation: timesteps, per-episode successes, team rewards, lengths
     <k>.monitor.csv           SB3's monitor log, one file per session (a resumed run adds one)
     <k>.progress.csv          SB3's logged metrics (train/..., rollout/..., eval/...), one file per session
-    checkpoints/              rl_model_<steps>_steps.zip, the newest replay buffer, latest.yml
+    checkpoints/              rl_model_<steps>_steps.zip every --save-freq, the newest replay buffer,
+                              latest.yml (and rl_model_<steps>_steps_interrupted.zip where a session stopped)
     <env>/config.yml          the hyperparameters as read (rl-zoo's name)
     <env>/args.yml            the arguments of the run, which ``--resume`` reads back
     <env>/sessions.yml        per session (start, each resume): steps trained, wall time, machine
@@ -362,7 +363,7 @@ def _learn(
     except KeyboardInterrupt:
         print(f"\ninterrupted at {model.num_timesteps:,} agent-steps: saving the model and a checkpoint", flush=True)
         save_model(model, folder / f"{args.env}.zip")
-        checkpoint.save()
+        checkpoint.save(interrupted=True)
         return
     checkpoint.save()
     if not evaluation.evaluations.rows or evaluation.evaluations.rows[-1][0] < model.num_timesteps:
