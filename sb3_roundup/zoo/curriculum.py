@@ -94,6 +94,11 @@ _NEAREST_TARGET = Curriculum(
     "gcmsa", "roundup-4v1", 0.25, 6000, actor_anchor=0.3, hyperparams={"policy_kwargs": NEAREST_TARGET_POLICY}
 )
 
+# gcmsa-zero-shot-search (below) with stage 1's actor averaged over its checkpoints from half its budget on.
+_ZERO_SHOT_AVERAGED = Curriculum(
+    "gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_SEARCH_POLICY}, average_from=0.5
+)
+
 CURRICULA: dict[str, Curriculum] = {
     # A quarter of the episodes on roundup-4v1 (500 of 2000: 400,000 agent-steps, where GCMSA's
     # recipe solves 4v1), then the rest on the preset, where GCMSA from scratch learns nothing on
@@ -132,9 +137,12 @@ CURRICULA: dict[str, Curriculum] = {
     # to 1.6M agent-steps, every 100k): on roundup-6v2's validation episodes each of those checkpoints
     # scores 0.35-0.71 and their mean actor 0.67-0.74 over three seeds, as well as the best of them or
     # better (docs/results.md, "One actor for the second half of stage 1").
-    "gcmsa-zero-shot-averaged": Curriculum(
-        "gcmsa", "roundup-4v1", 1.0, 0, hyperparams={"policy_kwargs": AS_4V1_SEARCH_POLICY}, average_from=0.5
-    ),
+    "gcmsa-zero-shot-averaged": _ZERO_SHOT_AVERAGED,
+    # gcmsa-zero-shot-averaged over stage 1's last quarter only (1.2M to 1.6M agent-steps): on 2,000 of
+    # roundup-6v2's validation episodes, the actors of seeds 0 / 1 / 4 / 5 so averaged score 0.76 / 0.78 /
+    # 0.74 / 0.70 against 0.73 / 0.73 / 0.69 / 0.70 from the half (docs/results.md, "One actor for the
+    # second half of stage 1").
+    "gcmsa-zero-shot-averaged-late": replace(_ZERO_SHOT_AVERAGED, average_from=0.75),
     # gcmsa-zero-shot-search with stage 1 in the two-target presets' 4 km arena: the 2.5 km actors round up
     # roundup-4v1's one target in that arena in 0.65-0.70 of the episodes, where the scripted
     # controller does 0.89. Worse: trained in the 4 km arena the actor rounds up less there and finds the

@@ -45,8 +45,8 @@ roundup-6v2:
   n_timesteps: !!float 2.4e6
   # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
   # From scratch this block learns nothing here in the budget. The shipped model is the curriculum
-  # gcmsa-zero-shot-averaged instead (`sb3-roundup compare gcmsa-zero-shot-averaged --env roundup-6v2`):
-  # the budget's 2000 episodes on roundup-4v1, the mean of that run's actors over its second half
+  # gcmsa-zero-shot-averaged-late instead (`sb3-roundup compare gcmsa-zero-shot-averaged-late --env roundup-6v2`):
+  # the budget's 2000 episodes on roundup-4v1, the mean of that run's actors over its last quarter
   # shown this preset as a roundup-4v1, four UAVs at most after a target while the other is unfound
   # (docs/results.md, "One actor for the second half of stage 1").
   n_envs: 8

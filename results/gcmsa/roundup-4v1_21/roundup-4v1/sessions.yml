@@ -16,3 +16,9 @@
   machine: AMD EPYC, 2 cores
   torch_threads: 1
   device: cpu
+- steps_from: 1313568
+  steps_to: 1600000
+  wall_seconds: 1473.9
+  machine: AMD EPYC, 2 cores
+  torch_threads: 1
+  device: cpu

@@ -21,7 +21,7 @@ args:
   algo: gcmsa
   env: roundup-6v2
   n_timesteps: 0
-  seed: 0
+  seed: 1
   log_folder: results
   hyperparams:
     critic_warmup: 0
@@ -35,7 +35,7 @@ args:
   save_freq: 50000
   save_replay_buffer: true
   trained_agent: null
-  init_actor: results/gcmsa/roundup-4v1_7/roundup-4v1_averaged_from_800000.zip
+  init_actor: results/gcmsa/roundup-4v1_21/roundup-4v1_averaged_from_1200000.zip
   tensorboard_log: null
   progress: false
   device: cpu

@@ -1,0 +1,2 @@
+success_rate: 0.84
+timesteps: 0

@@ -1,0 +1,2 @@
+success_rate: 0.86
+timesteps: 0

@@ -1,0 +1,24 @@
+algo: gcmsa
+env: roundup-8v2
+n_timesteps: 0
+seed: 1
+log_folder: results
+hyperparams:
+  critic_warmup: 0
+  policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True,
+    length_scale=1.6, nearest_teammates=3, pursuit_capacity=4)
+env_kwargs: {}
+hyperparams_folder: null
+eval_freq: 1
+eval_episodes: 50
+n_eval_envs: 50
+save_freq: 50000
+save_replay_buffer: true
+trained_agent: null
+init_actor: results/gcmsa/roundup-4v1_21/roundup-4v1_averaged_from_1200000.zip
+tensorboard_log: null
+progress: false
+device: cpu
+torch_threads: 1
+verbose: 1
+uuid: false
