@@ -26,14 +26,7 @@ from easy_learning import SETTINGS, VARIANTS, train
 from sb3_roundup.evaluation import model_policy, run_episodes
 
 #: The cognition variants of easy_learning.VARIANTS, and the default GCMSA.
-COGNITION_VARIANTS = [
-    "GCMSA",
-    "GCMSA-no-consistency",
-    "GCMSA-sampling",
-    "GCMSA-sampling-no-consistency",
-    "GCMSA-off-path",
-    "GCMSA+decoder",
-]
+COGNITION_VARIANTS = ["GCMSA", "GCMSA-no-consistency"]
 METRICS = ("latent_spread", "tcd_loss", "scd_loss", "local_tcd_loss")  # the table's order
 
 

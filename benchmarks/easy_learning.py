@@ -10,8 +10,6 @@ over 100 held-out evaluation episodes, with the training wall time. Prints a mar
     python benchmarks/easy_learning.py [--steps 36000] [--seeds 0 1 2]
     python benchmarks/easy_learning.py --curve docs/img/easy-learning.png --seeds 0   # learning curves
     python benchmarks/easy_learning.py --setting full --steps 400000 --seeds 0 --algos GCMSA TD3
-    python benchmarks/easy_learning.py --setting full --steps 400000 --seeds 0 1 2 3 --algos GCMSA \
-        --env-kwargs '{"shaping_detected_only": true}'    # the shaping on detected targets only
 """
 
 from __future__ import annotations
@@ -34,21 +32,10 @@ from sb3_roundup.evaluation import model_policy, run_episodes
 SETTINGS = {"easy": (EASY_SETTING, 4, 2000), "full": ({}, 8, 5000)}
 
 
-#: Variants of the defaults, by name: the decoder, independent critic trunks, the cognition off the
-#: decision path (sb3-roundup 0.1), no consistency losses, acting on samples of the cognition while
-#: training, the earlier (smaller) sizes.
+#: Variants of the defaults, by name: no consistency losses, and the earlier (smaller) sizes.
 VARIANTS = {
-    "GCMSA+decoder": (GCMSA, dict(decoder_coef=1.0)),
-    "GCMSA-independent-trunks": (GCMSA, dict(policy_kwargs=dict(share_critic_trunk=False))),
-    "GCMSA-off-path": (GCMSA, dict(policy_kwargs=dict(cognition_on_path=False))),
     "GCMSA-no-consistency": (GCMSA, dict(alpha=0.0, lambda_scd=0.0, beta=0.0)),
-    "GCMSA-sampling": (GCMSA, dict(policy_kwargs=dict(cognition_sampling=True))),
-    "GCMSA-sampling-no-consistency": (
-        GCMSA,
-        dict(alpha=0.0, lambda_scd=0.0, beta=0.0, policy_kwargs=dict(cognition_sampling=True)),
-    ),
     "GCMSA-small": (GCMSA, dict(policy_kwargs=dict(embed_dim=32, net_arch=[64]))),
-    "GCMSA-small-independent-trunks": (GCMSA, dict(policy_kwargs=dict(embed_dim=32, net_arch=[64], share_critic_trunk=False))),
     "MADDPG-small": (MADDPG, dict(policy_kwargs=dict(net_arch=[64, 64]))),
 }
 

@@ -13,38 +13,75 @@ from collections.abc import Callable
 from pathlib import Path
 
 from sb3_roundup.env.config import SCENARIOS, RoundupConfig, make_config
+from sb3_roundup.env.render import save_animation, save_trajectory_plot
+from sb3_roundup.env.scripted import ScriptedController
 from sb3_roundup.env.starts import START_CASES, start_options
-from sb3_roundup.evaluation import HELDOUT_SEED, JointPolicy, random_policy, record_episode, run_episodes
+from sb3_roundup.env.views import VIEWS, ReductionView, parse_view
+from sb3_roundup.evaluation import JointPolicy, random_policy, record_episode, run_episodes
+from sb3_roundup.protocol import SPLITS, VALIDATION_SEED
+from sb3_roundup.zoo.algos import ALGOS
+from sb3_roundup.zoo.compare import compare
+from sb3_roundup.zoo.export import export_onnx
+from sb3_roundup.zoo.hyperparams import parse_overrides
+from sb3_roundup.zoo.models import find_model, load_for_scenario, play_policy
+from sb3_roundup.zoo.paths import shipped_evaluation, shipped_models, shipped_view
+from sb3_roundup.zoo.plotting import plot_paths, plot_runs
+from sb3_roundup.zoo.recipes import CONTROLLERS, load_recipes, trained_settings
+from sb3_roundup.zoo.shipped import ship, write_benchmark
+from sb3_roundup.zoo.train import TrainArgs, resume, train
+from sb3_roundup.zoo.training_log import COGNITION_METRICS, plot_metrics
+from sb3_roundup.zoo.tuning import PRUNERS, SAMPLERS, optimize
 
 #: The scenario of every command that is given no ``--env``.
 DEFAULT_SCENARIO = "roundup-3v1"
 
 #: Controllers that need no training, by name.
-BUILTIN_CONTROLLERS = ("scripted", "random")
+BUILTIN_CONTROLLERS = CONTROLLERS
 
 
 def _controller(name: str, config: RoundupConfig, seed: int) -> JointPolicy:
     if name == "scripted":
-        from sb3_roundup.env.scripted import ScriptedController
-
         return ScriptedController(config)
     if name == "random":
         return random_policy(seed)
     raise SystemExit(f"error: unknown controller {name!r}; allowed: {list(BUILTIN_CONTROLLERS)}")
 
 
+def _view(args: argparse.Namespace, scenario: str) -> str | dict | None:
+    """The view the model plays ``scenario`` through: ``--view``, else a shipped model's own (``config.yml``)."""
+    if getattr(args, "view", None):
+        return args.view
+    if args.folder is None:
+        return shipped_view(args.algo, scenario)
+    return None
+
+
+def _run_env(args: argparse.Namespace, scenario: str, config: RoundupConfig, view: ReductionView | None) -> str:
+    """The env of the run to pick from ``--folder``: ``--run-env``; else with a view, the preset of the
+    layout it shows (a roundup-4v1 run for ``as-4v1``), if there is one; else ``scenario``."""
+    if getattr(args, "run_env", None):
+        return args.run_env
+    if view is not None and args.folder is not None:
+        for name in SCENARIOS:
+            cfg = make_config(name)
+            if (cfg.n_uavs, cfg.n_targets, cfg.n_obstacles) == (view.n_uavs, view.n_targets, config.n_obstacles):
+                return name
+    return scenario
+
+
 def _policy(args: argparse.Namespace, scenario: str, config: RoundupConfig) -> JointPolicy:
     """The joint policy ``args.algo`` names: a built-in controller, or a trained model (shipped by
     default, or picked from a log folder with ``--folder``, ``--exp-id``, ``--load-best``,
-    ``--load-checkpoint``)."""
+    ``--load-checkpoint``), through ``--view`` (or a shipped model's view) if any."""
     if args.algo in BUILTIN_CONTROLLERS:
+        if getattr(args, "view", None):
+            raise ValueError(f"--view shows observations to a trained model; {args.algo} reads the whole arena")
         return _controller(args.algo, config, args.seed)
-    from sb3_roundup.evaluation import model_policy
-    from sb3_roundup.zoo.models import find_model, load_for_scenario
-
-    path = find_model(args.algo, scenario, args.folder, args.exp_id, args.load_best, args.load_checkpoint)
-    print(f"{args.algo}: {path}", file=sys.stderr)
-    return model_policy(load_for_scenario(args.algo, path, scenario, _env_kwargs(args)))
+    view = parse_view(_view(args, scenario))
+    run_env = _run_env(args, scenario, config, view)
+    path = find_model(args.algo, run_env, args.folder, args.exp_id, args.load_best, args.load_checkpoint)
+    print(f"{args.algo}: {path}" + ("" if view is None else f" through the view {view.describe()}"), file=sys.stderr)
+    return play_policy(load_for_scenario(args.algo, path, scenario, _env_kwargs(args), view), config, view)
 
 
 def _env_kwargs(args: argparse.Namespace) -> dict:
@@ -77,16 +114,18 @@ def cmd_list(args: argparse.Namespace) -> None:
             if k in ("detection_range", "perception_range", "capture_distance", "uav_speed", "target_speed", "dt")
         )
         print(f"shared: {shared} (metres, seconds); `sb3-roundup list -v` prints every field")
-    from sb3_roundup.zoo.algos import ALGOS
-    from sb3_roundup.zoo.shipped import shipped_evaluation, shipped_models
-
     print(f"algorithms: {', '.join(sorted(ALGOS))}; controllers: {', '.join(BUILTIN_CONTROLLERS)}")
+    print(f"views: {', '.join(f'{name} ({view.describe()})' for name, view in VIEWS.items())}")
+    print("recipes (sb3-roundup compare; zoo/recipes/):")
+    for name, recipe in load_recipes().items():
+        print(f"    {name}: {recipe.description}")
     models = shipped_models()
     print("shipped models:" + ("" if models else " none"))
     for algo, env_id in models:
         evaluation = shipped_evaluation(algo, env_id) or {}
         score = f"success {evaluation['success_rate']:.2f}" if "success_rate" in evaluation else "not evaluated"
-        print(f"    {algo} on {env_id}: {score}")
+        view = shipped_view(algo, env_id)
+        print(f"    {algo} on {env_id}: {score}" + ("" if view is None else f" (through the view {view})"))
 
 
 def cmd_enjoy(args: argparse.Namespace) -> None:
@@ -100,8 +139,6 @@ def cmd_enjoy(args: argparse.Namespace) -> None:
     where = "" if args.start == "anywhere" else f", target start: {args.start}"
     print(f"{args.algo} on {args.env} (seed {args.seed}{where}): {outcome} after {episode.length} steps, ", end="")
     print(f"team episode reward {episode.team_reward:.2f}")
-    from sb3_roundup.env.render import save_animation, save_trajectory_plot
-
     if args.png:
         print(f"wrote {save_trajectory_plot(args.png, episode.config, episode.obstacle_pos, episode.trail)}")
     if args.gif:
@@ -138,22 +175,19 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> None:
-    """Train an algorithm on a scenario into a new run folder, or ``--resume`` a run in place."""
-    from sb3_roundup.zoo.algos import ALGOS
-    from sb3_roundup.zoo.hyperparams import parse_overrides
-    from sb3_roundup.zoo.train import TrainArgs, resume, train
-
+    """Train an algorithm (or a one-stage recipe: its algorithm with its hyperparameters) on a scenario
+    into a new run folder, or ``--resume`` a run in place."""
     if args.resume:
         resume(args.resume, algo=args.algo, env_id=args.env)  # algo and --env only if given: the run knows its own
         return
     if args.algo is None:
         raise ValueError(f"train needs an algorithm ({', '.join(sorted(ALGOS))}), or --resume RUN_FOLDER")
     args.env = args.env or DEFAULT_SCENARIO
+    algo, overrides = (args.algo, {}) if args.algo in ALGOS else trained_settings(args.algo)
+    overrides = {**overrides, **parse_overrides(args.hyperparams)}
     if args.optimize:
-        from sb3_roundup.zoo.tuning import optimize
-
         optimize(
-            args.algo,
+            algo,
             args.env,
             n_trials=args.n_trials,
             n_timesteps=args.n_timesteps,
@@ -161,13 +195,13 @@ def cmd_train(args: argparse.Namespace) -> None:
             sampler=args.sampler,
             pruner=args.pruner,
             n_evaluations=args.n_evaluations,
-            study_name=args.study_name,
+            study_name=args.study_name or (None if args.algo == algo else f"{args.algo}_{args.env}"),
             storage=args.storage,
             log_folder=args.log_folder,
             seed=args.seed,
             eval_episodes=args.eval_episodes,
             env_kwargs=_env_kwargs(args),
-            overrides=parse_overrides(args.hyperparams),
+            overrides=overrides,
             hyperparams_folder=args.conf_folder,
             n_startup_trials=args.n_startup_trials,
             max_total_trials=args.max_total_trials,
@@ -178,12 +212,12 @@ def cmd_train(args: argparse.Namespace) -> None:
         return
     train(
         TrainArgs(
-            algo=args.algo,
+            algo=algo,
             env=args.env,
             n_timesteps=args.n_timesteps,
             seed=args.seed,
             log_folder=args.log_folder,
-            hyperparams=parse_overrides(args.hyperparams),
+            hyperparams=overrides,
             env_kwargs=_env_kwargs(args),
             hyperparams_folder=args.conf_folder,
             eval_freq=args.eval_freq,
@@ -204,20 +238,17 @@ def cmd_train(args: argparse.Namespace) -> None:
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
-    """Train what is missing, evaluate every seed on the same held-out episodes, write the table and figures."""
-    from sb3_roundup.zoo.compare import compare
-
-    compare(args.algos, args.env, args.seeds, args.n_timesteps, args.log_folder, args.n_episodes, args.eval_freq)
+    """Score recipes over seeds on one split's episodes (validation: training what is missing), write the
+    table and figures."""
+    compare(
+        args.algos, args.env, args.seeds, args.n_timesteps, args.log_folder, args.n_episodes, args.eval_freq, split=args.split
+    )
 
 
 def cmd_plot(args: argparse.Namespace) -> None:
     """Learning curves (success and team reward over training) of any runs, or with ``--metrics`` the
     logged training metrics."""
-    from sb3_roundup.zoo.compare import plot_paths, plot_runs
-
     if args.metrics is not None:
-        from sb3_roundup.zoo.training_log import COGNITION_METRICS, plot_metrics
-
         _check_new_file(args.output, args.overwrite)
         print(f"wrote {plot_metrics(args.runs, args.metrics or list(COGNITION_METRICS), args.output)}")
         return
@@ -229,33 +260,49 @@ def cmd_plot(args: argparse.Namespace) -> None:
 
 def cmd_export(args: argparse.Namespace) -> None:
     """Write the decentralised actor of a trained model as ONNX (the shipped model by default)."""
-    from sb3_roundup.zoo.algos import ALGOS
-    from sb3_roundup.zoo.export import export_onnx
-    from sb3_roundup.zoo.models import find_model, load_for_scenario
-
     if args.algo in BUILTIN_CONTROLLERS:
         raise ValueError(f"{args.algo} is a built-in controller with no network to export; export one of {sorted(ALGOS)}")
     _check_new_file(args.onnx, args.overwrite)
     path = find_model(args.algo, args.env, args.folder, args.exp_id, args.load_best, args.load_checkpoint)
-    env_kwargs = _env_kwargs(args)
-    model = load_for_scenario(args.algo, path, args.env, env_kwargs)
-    written = export_onnx(model, args.onnx, args.opset, scenario=args.env, env_kwargs=env_kwargs or None)
-    print(f"wrote {written}: the {args.algo} actor of {path}, one UAV's observation in, its heading rate out")
+    env_kwargs, view = _env_kwargs(args), parse_view(_view(args, args.env))
+    model = load_for_scenario(args.algo, path, args.env, env_kwargs, view)
+    if view is None:
+        written = export_onnx(model, args.onnx, args.opset, scenario=args.env, env_kwargs=env_kwargs or None)
+        print(f"wrote {written}: the {args.algo} actor of {path}, one UAV's observation in, its heading rate out")
+        return
+    if args.algo not in ("gcmsa", "maddpg"):
+        raise ValueError(f"{path} plays {args.env} through a view; export a {args.algo} model for the env it trained on")
+    written = export_onnx(model, args.onnx, args.opset)  # (the layout the actor reads is in the metadata)
+    print(f"wrote {written}: the {args.algo} actor of {path}; it reads observations as the view {view.describe()} shows them")
 
 
 def cmd_ship(args: argparse.Namespace) -> None:
-    """Copy a finished run into zoo/models with its held-out evaluation, curve and card; refresh zoo/benchmark.md."""
-    from sb3_roundup.zoo.shipped import ship, write_benchmark
-
-    target = ship(args.run, args.load_best, args.n_episodes, args.overwrite, comparison=args.comparison, why=args.why)
+    """Copy a finished run into zoo/models with its evaluation, curve and card; refresh zoo/benchmark.md."""
+    target = ship(
+        args.run,
+        args.load_best,
+        args.n_episodes,
+        args.overwrite,
+        comparison=args.comparison,
+        why=args.why,
+        env=args.env,
+        view=args.view,
+        model=args.model,
+    )
     print(f"shipped {target}; {write_benchmark()} regenerated")
 
 
 def cmd_benchmark(args: argparse.Namespace) -> None:
     """Regenerate zoo/benchmark.md from the shipped models' evaluations."""
-    from sb3_roundup.zoo.shipped import write_benchmark
-
     print(f"wrote {write_benchmark()}")
+
+
+def _one_stage(name: str) -> bool:
+    try:
+        trained_settings(name)
+    except ValueError:
+        return False
+    return True
 
 
 class OneLineErrors(argparse.ArgumentParser):
@@ -273,9 +320,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("list", help="list the scenarios and their parameters")
     p.add_argument("-v", "--verbose", action="store_true", help="print every configuration field")
     commands["list"] = cmd_list
-
-    from sb3_roundup.zoo.algos import ALGOS, VARIANTS
-    from sb3_roundup.zoo.curriculum import CURRICULA
+    recipes = load_recipes()
+    one_stage = [name for name in sorted(recipes) if name not in ALGOS and _one_stage(name)]
 
     def add_model_choice(p: argparse.ArgumentParser) -> None:
         p.add_argument("algo", choices=[*BUILTIN_CONTROLLERS, *sorted(ALGOS)], help="controller or trained algorithm")
@@ -283,6 +329,18 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--exp-id", type=int, default=0, help="run number N of ENV_N in the log folder (default: the newest)")
         p.add_argument("--load-best", action="store_true", help="the run's best_model.zip instead of its final model")
         p.add_argument("--load-checkpoint", type=int, metavar="STEP", help="the run's checkpoint at STEP agent-steps")
+
+    def add_view(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--view",
+            help=f"play the env through this observation view: {sorted(VIEWS)} or its fields as JSON "
+            "(default: a shipped model's own, none for a run)",
+        )
+        p.add_argument(
+            "--run-env",
+            choices=sorted(SCENARIOS),
+            help="with --folder, pick a run of this env (default: --env; with --view, the preset of the view's layout)",
+        )
 
     p = sub.add_parser("enjoy", help="run one episode and render it")
     add_model_choice(p)
@@ -295,6 +353,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--png", help="write the trajectory plot (Fig. 8-10 style) here")
     p.add_argument("--every", type=int, default=2, help="GIF frame every N steps (default 2)")
     p.add_argument("--env-kwargs", help="RoundupConfig overrides as JSON, e.g. '{\"max_steps\": 100}'")
+    add_view(p)
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
     commands["enjoy"] = cmd_enjoy
 
@@ -305,9 +364,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--seed",
         type=int,
-        default=HELDOUT_SEED,
-        help=f"episode k is seeded with seed + k (default {HELDOUT_SEED:,}: compare's held-out episodes, "
-        "apart from every training arena and training-time evaluation)",
+        default=VALIDATION_SEED,
+        help=f"episode k is seeded with seed + k (default {VALIDATION_SEED:,}: the validation episodes, which "
+        "compare scores and training evaluates on; sb3_roundup.protocol)",
     )
     p.add_argument(
         "--starts",
@@ -317,11 +376,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="where the targets start: anywhere (the env's draw, default), at an edge, in a corner (Fig. 4, Figs. 9-10)",
     )
     p.add_argument("--env-kwargs", help="RoundupConfig overrides as JSON")
+    add_view(p)
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     commands["evaluate"] = cmd_evaluate
 
     p = sub.add_parser("train", help="train an algorithm (rl-baselines3-zoo flags); --resume continues a run")
-    p.add_argument("algo", nargs="?", choices=sorted(ALGOS), help="algorithm (with --resume, the run's own if left out)")
+    p.add_argument(
+        "algo",
+        nargs="?",
+        choices=[*sorted(ALGOS), *one_stage],
+        help="algorithm, or a one-stage recipe (its algorithm with its hyperparameters; with --resume, the run's own "
+        "if left out)",
+    )
     p.add_argument(
         "--env", choices=sorted(SCENARIOS), help=f"scenario (default {DEFAULT_SCENARIO}; with --resume, the run's own)"
     )
@@ -333,11 +399,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the model and of the training arenas")
     p.add_argument("-f", "--log-folder", default="logs", help="runs go to LOG_FOLDER/ALGO/ENV_N (default logs)")
-    p.add_argument("-params", "--hyperparams", nargs="+", metavar="KEY:VALUE", help="override hyperparameters")
+    p.add_argument(
+        "-params",
+        "--hyperparams",
+        nargs="+",
+        metavar="KEY:VALUE",
+        help="override hyperparameters (view:NAME trains through an observation view)",
+    )
     p.add_argument("--env-kwargs", help="RoundupConfig overrides as JSON, e.g. '{\"max_steps\": 100}'")
     p.add_argument("--conf-folder", help="read ALGO.yml from this folder instead of the shipped zoo/hyperparams")
     p.add_argument("--eval-freq", type=int, default=25_000, help="evaluate every N agent-steps (0: only at the end)")
-    p.add_argument("--eval-episodes", type=int, default=50, help="held-out episodes per evaluation (default 50)")
+    p.add_argument("--eval-episodes", type=int, default=50, help="validation episodes per evaluation (default 50)")
     p.add_argument("--n-eval-envs", type=int, default=50, help="arenas stepped at once while evaluating")
     p.add_argument("--save-freq", type=int, default=50_000, help="checkpoint every N agent-steps (0: only at the end)")
     p.add_argument(
@@ -366,8 +438,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--torch-threads", type=int, default=1, help="torch threads (default 1: two runs share two cores)")
     p.add_argument("--verbose", type=int, default=1, help="0 quiet, 1 progress lines and SB3's training logs")
     p.add_argument("--uuid", action="store_true", help="name the run folder with a unique id instead of the next number")
-    from sb3_roundup.zoo.tuning import PRUNERS, SAMPLERS
-
     tuning = p.add_argument_group("tuning (Optuna, as rl-zoo's --optimize)")
     tuning.add_argument("--optimize", "--optimize-hyperparameters", action="store_true", help="run an Optuna study")
     tuning.add_argument("--n-trials", type=int, default=50, help="trials this worker runs (default 50)")
@@ -390,19 +460,26 @@ def build_parser() -> argparse.ArgumentParser:
     )
     commands["train"] = cmd_train
 
-    p = sub.add_parser("compare", help="train and compare algorithms over seeds (the paper's table and Figs. 12-13)")
+    p = sub.add_parser("compare", help="score recipes over seeds (the paper's table and Figs. 12-13)")
     p.add_argument(
         "algos",
         nargs="+",
-        help=f"algorithms {sorted(ALGOS)}, variants {sorted(VARIANTS)}, curricula {sorted(CURRICULA)} "
-        "(docs/results.md) and controllers scripted, random",
+        metavar="RECIPE",
+        help=f"recipes (`sb3-roundup list`, zoo/recipes/): {', '.join(sorted(recipes))}",
     )
     p.add_argument("--env", default=DEFAULT_SCENARIO, choices=sorted(SCENARIOS), help="scenario")
     p.add_argument("--seeds", type=int, default=5, help="training seeds 0..SEEDS-1 per algorithm (default 5)")
     p.add_argument("-n", "--n-timesteps", type=int, help="agent-steps per run (default: the hyperparameter file's)")
     p.add_argument("-f", "--log-folder", default="logs", help="runs are reused from / written to this folder")
-    p.add_argument("--n-episodes", type=int, default=100, help="held-out episodes per seed (default 100)")
+    p.add_argument("--n-episodes", type=int, default=100, help="validation episodes per seed (default 100)")
     p.add_argument("--eval-freq", type=int, help="agent-steps between curve points of new runs (default: budget / 10)")
+    p.add_argument(
+        "--split",
+        default="validation",
+        choices=sorted(SPLITS),
+        help="validation (default): train what is missing, score on validation episodes; test: score each finished "
+        "recipe once, every seed, on the test episodes (a record under LOG_FOLDER/test/, read back after)",
+    )
     commands["compare"] = cmd_compare
 
     p = sub.add_parser("export", help="write a trained actor as ONNX, for flying it without torch or SB3")
@@ -417,10 +494,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("ship", help="(developers) ship a finished run as zoo/models/ALGO/ENV with its card")
     p.add_argument("run", help="the run folder (LOG_FOLDER/ALGO/ENV_N)")
     p.add_argument("--load-best", action="store_true", help="ship best_model.zip instead of the final model")
-    p.add_argument("-n", "--n-episodes", type=int, default=100, help="held-out episodes of the card's evaluation")
+    p.add_argument("-n", "--n-episodes", type=int, default=100, help="episodes of the card's evaluation")
     p.add_argument("--overwrite", action="store_true", help="replace a shipped model")
     p.add_argument("--comparison", help="a compare output's results.json with this run: the card lists every seed")
     p.add_argument("--why", help="with --comparison: why this seed is the one shipped (written on the card)")
+    p.add_argument("--env", choices=sorted(SCENARIOS), help="ship it for this preset (default: the run's), with --view")
+    p.add_argument("--view", help=f"the view it plays --env through ({sorted(VIEWS)} or JSON fields)")
+    p.add_argument("--model", help="the run's file to ship (default its final model), e.g. an averaged actor")
     commands["ship"] = cmd_ship
 
     p = sub.add_parser("benchmark", help="(developers) regenerate zoo/benchmark.md from the shipped models")

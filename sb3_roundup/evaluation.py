@@ -125,3 +125,11 @@ def model_policy(model: Any, deterministic: bool = True) -> JointPolicy:
         return np.asarray(actions).reshape(obs.shape[:2])
 
     return act
+
+
+def viewed_policy(policy: JointPolicy, view: Callable[[np.ndarray], np.ndarray] | None) -> JointPolicy:
+    """``policy`` acting on observations passed through ``view`` (a bound view of
+    ``sb3_roundup.env.views``, e.g. ``VIEWS["as-4v1"].bind(config)``); ``None`` leaves it as it is."""
+    if view is None:
+        return policy
+    return lambda obs: policy(view(obs))

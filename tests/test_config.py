@@ -25,9 +25,6 @@ from sb3_roundup.env.config import SCENARIOS, RoundupConfig, make_config
         ("target_wander_speed", 6.0),  # faster than the escape speed
         ("reward_success", -1.0),
         ("n_uavs", 2.5),
-        ("shaping_detected_only", "yes"),
-        ("shaping_focus", "farthest"),
-        ("observe_caught_targets", 1),
     ],
 )
 def test_invalid_values_name_the_field_and_value(field, value):

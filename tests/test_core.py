@@ -141,9 +141,8 @@ def test_two_targets_one_caught_stays_caught_episode_goes_on():
     assert core.slot_infos(result)[5]["targets_caught"] == (True, False)
 
 
-@pytest.mark.parametrize("observe_caught", [False, True])
-def test_a_caught_target_leaves_the_observation_but_for_its_flag(observe_caught):
-    cfg = make_config("roundup-6v2", observe_caught_targets=observe_caught)
+def test_a_caught_target_leaves_the_observation_but_for_its_flag():
+    cfg = make_config("roundup-6v2")
     t0, t1 = np.array([1000.0, 1000.0]), np.array([1500.0, 1000.0])
     angles = np.radians([90, 210, 330])
     ring = t0 + 150.0 * np.stack([np.cos(angles), np.sin(angles)], axis=-1)
@@ -162,11 +161,8 @@ def test_a_caught_target_leaves_the_observation_but_for_its_flag(observe_caught)
     caught_flag, known_flag = lay.field_index("targets", "caught"), lay.field_index("targets", "known")
     assert (tokens[:, 0, caught_flag] == 1).all() and (tokens[:, 1, caught_flag] == 0).all()
     assert (tokens[:, 1, known_flag] == 1).all() and tokens[:, 1, :2].any()  # the other target as before
-    if observe_caught:
-        assert (tokens[:, 0, known_flag] == 1).all() and tokens[:, 0, :2].any()
-    else:
-        others = [f for f in range(tokens.shape[-1]) if f != caught_flag]
-        assert not tokens[:, 0, others].any()
+    others = [f for f in range(tokens.shape[-1]) if f != caught_flag]
+    assert not tokens[:, 0, others].any()
 
 
 def test_target_escapes_from_a_lone_uav():

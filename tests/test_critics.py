@@ -25,8 +25,6 @@ def joint_batch(scenario, arenas=6, seed=0):
 
 CRITICS = {
     "GCMSA": (GCMSA, {}),
-    "GCMSA-independent-trunks": (GCMSA, dict(policy_kwargs=dict(share_critic_trunk=False))),
-    "GCMSA-cognition-off-path": (GCMSA, dict(policy_kwargs=dict(cognition_on_path=False))),
     "MADDPG": (MADDPG, {}),
 }
 
@@ -46,8 +44,6 @@ def test_permuting_the_agents_permutes_the_q_values(name, scenario):
     for head, head_perm in zip(q, q_perm, strict=True):
         assert th.allclose(head_perm, head[:, perm], atol=1e-5)
         assert head.std() > 0  # the Q values differ between agents, so the check has teeth
-    if name == "GCMSA-independent-trunks":
-        assert not th.allclose(q[0], q[1])  # two critics, not one critic twice
 
 
 @pytest.mark.parametrize("name", sorted(CRITICS))

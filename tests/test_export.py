@@ -306,21 +306,3 @@ def test_docs_example_flies_with_onnxruntime_alone(maddpg, tmp_path, monkeypatch
     config = make_config(SCENARIO, **ENV_KWARGS)
     assert -1.0 <= scope["action"] <= 1.0
     assert abs(scope["turn"]) <= config.max_turn_per_step + 1e-12
-
-
-def test_an_actor_with_every_transfer_option_exports_them_all(tmp_path):
-    venv = make_vec_env("roundup-6v2", n_envs=2, seed=0, max_steps=20)
-    # Nearest target and teammates, lengths rescaled, and a pursuit capacity low enough to bite often.
-    options = dict(nearest_target_only=True, length_scale=1.6, nearest_teammates=3, pursuit_capacity=2)
-    model = GCMSA("MlpPolicy", venv, seed=0, policy_kwargs=options, **OFF_POLICY)
-    path = export_onnx(model, tmp_path / "nearest")
-    layout = model.obs_layout
-    obs = np.repeat(venv.reset().astype(np.float32), 20, axis=0)  # 240 rows, targets given below
-    tokens = layout.targets.take(obs)  # a copy: written back below
-    rng = np.random.default_rng(0)
-    tokens[..., :2] = rng.uniform(-0.3, 0.3, tokens[..., :2].shape)
-    tokens[..., layout.field_index("targets", "distance")] = np.linalg.norm(tokens[..., :2], axis=-1) / np.sqrt(2)
-    tokens[..., layout.field_index("targets", "known")] = rng.uniform(size=tokens.shape[:-1]) < 0.8
-    obs[..., layout.targets.start : layout.targets.stop] = tokens.reshape(len(obs), -1)
-    expected, _ = model.predict(obs, deterministic=True)
-    np.testing.assert_allclose(run(path, obs), expected, rtol=0, atol=1e-5)

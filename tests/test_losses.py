@@ -1,6 +1,5 @@
 """The cognition KL terms and where each loss's gradients go."""
 
-import math
 from collections import defaultdict
 
 import numpy as np
@@ -8,7 +7,6 @@ import pytest
 import torch as th
 
 from sb3_roundup import GCMSA, MADDPG, make_vec_env
-from sb3_roundup.algorithms.base import SATURATED
 from sb3_roundup.policies.distributions import Gaussian, kl_divergence, pairwise_kl
 
 
@@ -125,34 +123,6 @@ def test_diagnostics_are_computed_once_per_row_of_the_logs(model):
     model._actor_loss(data, model._critic_loss(data, second)[1], second)
     assert not set(diagnostics) & set(second)
     assert {"td_loss", "tcd_loss", "pg_loss", "scd_loss", "local_tcd_loss"} <= set(second)
-
-
-@pytest.mark.parametrize("algo", [GCMSA, MADDPG])
-def test_the_saturation_penalty_acts_only_beyond_the_tanhs_flat_ends(algo):
-    env = make_vec_env("roundup-3v1", n_envs=2, seed=0, max_steps=20)
-    model = algo("MlpPolicy", env, seed=0, learning_starts=50, batch_size=16, saturation_penalty=2.0)
-    model.learn(120)
-    data = model.replay_buffer.sample(16)
-    own = model.actor(data.observations)
-    assert th.allclose(th.tanh(own.preactivation), own.actions)  # the actor reports its pre-tanh values
-    head = model.actor.mip if algo is GCMSA else model.actor.net
-    last = head[0][-1]  # the linear layer before the tanh
-    with th.no_grad():  # push every action out to the flat ends: the penalty pulls them back in
-        last.bias.fill_(6.0)
-    logs = defaultdict(list)
-    saturated = model.actor(data.observations)
-    penalty = model._saturation_loss(saturated, logs)
-    excess = saturated.preactivation.abs() - math.atanh(SATURATED)
-    assert (excess > 0).all() and th.allclose(penalty, 2.0 * excess.square().mean())
-    model.actor.zero_grad(set_to_none=True)
-    penalty.backward()
-    assert last.bias.grad.item() > 0  # gradient descent lowers the bias, back towards the tanh's middle
-    with th.no_grad():  # inside [-0.99, 0.99] it is zero, with no gradient
-        last.bias.fill_(0.0)
-        last.weight.mul_(1e-3)
-    assert model._saturation_loss(model.actor(data.observations), logs).item() == 0.0
-    with pytest.raises(ValueError, match=r"saturation_penalty=-1.0 is invalid: must be a number >= 0"):
-        algo("MlpPolicy", env, saturation_penalty=-1.0)
 
 
 @pytest.mark.parametrize("algo", [GCMSA, MADDPG])

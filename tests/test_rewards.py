@@ -8,21 +8,20 @@ from hypothesis import strategies as st
 
 from sb3_roundup.env.config import make_config
 from sb3_roundup.env.core import RoundupCore
-from sb3_roundup.env.rewards import assigned_targets, compute_rewards, focus_targets
+from sb3_roundup.env.rewards import compute_rewards, focus_targets
 from sb3_roundup.env.scripted import ScriptedController
 
 CFG = make_config("roundup-3v1")
 RING = 200.0  # UAVs inside the capture distance (250 m)
 
 
-def shaping(cfg, uavs, targets, active=None, known=None):
+def shaping(cfg, uavs, targets, active=None):
     """Unweighted (distance, angle) terms ``(N,)`` of one arena."""
     uavs, targets = np.asarray(uavs, float)[None], np.asarray(targets, float)[None]
     m = targets.shape[1]
     active = np.ones((1, m), bool) if active is None else np.asarray(active, bool)[None]
-    known = np.ones((1, m), bool) if known is None else np.asarray(known, bool)[None]
     _, terms = compute_rewards(
-        uavs, targets, np.zeros((1, 0, 2)), active, known, np.zeros((1, m), bool), np.zeros(uavs.shape[:2], bool), cfg
+        uavs, targets, np.zeros((1, 0, 2)), active, np.zeros((1, m), bool), np.zeros(uavs.shape[:2], bool), cfg
     )
     return terms["distance"][0], terms["angle"][0]
 
@@ -72,76 +71,34 @@ def test_a_lone_uav_on_its_target_scores_the_bound(place):
 @given(
     seed=st.integers(0, 2**31 - 1),
     scenario=st.sampled_from(["roundup-3v1", "roundup-4v1", "roundup-6v2", "roundup-8v2"]),
-    detected_only=st.booleans(),
-    focus_rule=st.sampled_from(["nearest", "balanced"]),
 )
-def test_terms_are_bounded_and_catching_or_detecting_never_lowers_them(seed, scenario, detected_only, focus_rule):
-    """Catching a target never lowers anyone's distance term nor its catchers' angle term, with either focus
-    rule; with detected-only shaping and the nearest focus, detecting one never lowers anyone's distance
-    term. (Others' angle terms may move: their group changes.)"""
-    cfg = make_config(scenario, shaping_detected_only=detected_only, shaping_focus=focus_rule)
+def test_terms_are_bounded_and_catching_never_lowers_them(seed, scenario):
+    """Catching a target never lowers anyone's distance term nor its catchers' angle term. (Others'
+    angle terms may move: their group changes.)"""
+    cfg = make_config(scenario)
     rng = np.random.default_rng(seed)
     n, m, L = cfg.n_uavs, cfg.n_targets, cfg.arena_size
     targets = rng.uniform(0, L, (m, 2))
     # Some UAVs crowd the targets, so that groups, lone UAVs and walls all come up.
     crowd = targets[rng.integers(m, size=n)] + rng.normal(0, 200, (n, 2))
     uavs = np.clip(np.where(rng.random((n, 1)) < 0.5, crowd, rng.uniform(0, L, (n, 2))), 0, L)
-    active, known = rng.random(m) < 0.8, rng.random(m) < 0.7
-    distance, angle = shaping(cfg, uavs, targets, active, known)
+    active = rng.random(m) < 0.8
+    distance, angle = shaping(cfg, uavs, targets, active)
     for term in (distance, angle):
         assert ((term >= -1.0 - 1e-12) & (term <= 0.0)).all()
-    focus_of = assigned_targets if focus_rule == "balanced" else focus_targets
-    focus, reach = focus_of(uavs[None], targets[None], (active & known if detected_only else active)[None])
+    focus, reach = focus_targets(uavs[None], targets[None], active[None])
     for j in range(m):
-        if active[j] and (known[j] or not detected_only):
+        if active[j]:
             catchers = (focus[0] == j) & np.isfinite(reach[0])
-            after = shaping(cfg, uavs, targets, active & (np.arange(m) != j), known)
+            after = shaping(cfg, uavs, targets, active & (np.arange(m) != j))
             assert (after[0] >= distance - 1e-12).all()
             assert (after[1][catchers] >= angle[catchers] - 1e-12).all()
-        if not known[j] and detected_only and focus_rule == "nearest":  # (balanced: a detection re-splits the team)
-            after = shaping(cfg, uavs, targets, active, known | (np.arange(m) == j))
-            assert (after[0] >= distance - 1e-12).all()
 
 
-def test_balanced_focus_splits_a_crowd_into_teams_of_encirclers():
-    cfg = make_config("roundup-6v2")
-    near, far = (1000.0, 1000.0), (3000.0, 3000.0)
-    # Five UAVs ring the first target, one waits by the second.
-    uavs = np.vstack([around(near, [0, 72, 144, 216], 150.0), around(near, [288], 400.0), around(far, [0])])
-    targets = np.array([near, far])
-    nearest, _ = focus_targets(uavs[None], targets[None], np.ones((1, 2), bool))
-    balanced, reach = assigned_targets(uavs[None], targets[None], np.ones((1, 2), bool))
-    np.testing.assert_array_equal(nearest[0], [0, 0, 0, 0, 0, 1])
-    # Nearest pairs first, three to a target: the three UAVs closest to the first one keep it.
-    np.testing.assert_array_equal(balanced[0], [0, 0, 0, 1, 1, 1])
-    assert reach[0, 4] == pytest.approx(np.linalg.norm(uavs[4] - far))
-    # The UAV by the second target is no longer alone on it, so its angle term leaves the bound.
-    assert shaping(cfg, uavs, targets)[1][5] == pytest.approx(-1.0)
-    assert shaping(cfg.replace(shaping_focus="balanced"), uavs, targets)[1][5] > -1.0
-
-
-@settings(max_examples=20, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), scenario=st.sampled_from(["roundup-3v1", "roundup-4v1"]))
-def test_balanced_focus_is_the_nearest_focus_with_one_target(seed, scenario):
-    cfg = make_config(scenario)
-    rng = np.random.default_rng(seed)
-    uavs, targets = rng.uniform(0, cfg.arena_size, (cfg.n_uavs, 2)), rng.uniform(0, cfg.arena_size, (1, 2))
-    for a, b in zip(shaping(cfg, uavs, targets), shaping(cfg.replace(shaping_focus="balanced"), uavs, targets), strict=True):
-        np.testing.assert_array_equal(a, b)
-
-
-def test_detected_only_shaping_ignores_where_an_undetected_target_is():
+def test_the_shaping_pulls_towards_a_targets_true_position_detected_or_not():
     uavs = [[300.0, 300.0], [600.0, 300.0], [300.0, 600.0]]
-    detected_only = CFG.replace(shaping_detected_only=True)
-    here = shaping(detected_only, uavs, [[2000.0, 2000.0]], known=[False])
-    there = shaping(detected_only, uavs, [[700.0, 700.0]], known=[False])
-    for a, b in zip(here, there, strict=True):
-        np.testing.assert_array_equal(a, b)
-        assert (a == -1.0).all()  # an undetected target counts as not begun
-    # By default the shaping pulls towards the true position, detected or not.
-    far, near = shaping(CFG, uavs, [[2000.0, 2000.0]], known=[False]), shaping(CFG, uavs, [[700.0, 700.0]], known=[False])
+    far, near = shaping(CFG, uavs, [[2000.0, 2000.0]]), shaping(CFG, uavs, [[700.0, 700.0]])
     assert (near[0] > far[0]).all()
-    np.testing.assert_array_equal(near[0], shaping(CFG, uavs, [[700.0, 700.0]], known=[True])[0])
 
 
 @pytest.mark.parametrize("scenario", ["roundup-6v2", "roundup-8v2"])

@@ -29,7 +29,6 @@ def test_learn_on_both_backends(algo, backend):
     "kwargs",
     [
         dict(policy_kwargs=dict(n_critics=1), target_policy_noise=0.0, policy_delay=1),  # the paper's critic
-        dict(decoder_coef=1.0),  # the anti-collapse decoder
         dict(policy_kwargs=dict(n_heads=2, embed_dim=16, latent_dim=4, net_arch=[32, 32])),
         dict(exploration_noise=0.0, max_grad_norm=None, train_freq=2, gradient_steps=2),
     ],
@@ -38,7 +37,6 @@ def test_gcmsa_options(kwargs):
     model = GCMSA("MlpPolicy", make_vec_env("roundup-4v1", n_envs=2, seed=0, max_steps=20), seed=0, **SHORT, **kwargs)
     model.learn(200)
     assert model.num_timesteps >= 200
-    assert ("train/decoder_loss" in model.logger.name_to_value) == (kwargs.get("decoder_coef", 0) > 0)
 
 
 def test_multi_target_scenario_and_callbacks(tmp_path):
@@ -68,8 +66,6 @@ def test_rejects_bad_hyperparameters():
         GCMSA("MlpPolicy", env, alpha=-1.0)
     with pytest.raises(ValueError, match="policy_delay"):
         MADDPG("MlpPolicy", env, policy_delay=0)
-    with pytest.raises(ValueError, match="cognition_decoder"):
-        GCMSA("MlpPolicy", env, decoder_coef=1.0, policy_kwargs=dict(cognition_decoder=False))
     with pytest.raises(ValueError, match="n_heads"):
         GCMSA("MlpPolicy", env, policy_kwargs=dict(n_heads=3, embed_dim=32))
 

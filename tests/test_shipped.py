@@ -9,10 +9,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
-from sb3_roundup.evaluation import model_policy, run_episodes
-from sb3_roundup.zoo.models import load_for_scenario
-from sb3_roundup.zoo.shipped import CARD_SEED, load_pretrained, shipped_evaluation, shipped_model_path, shipped_models
+from sb3_roundup.env.config import make_config
+from sb3_roundup.evaluation import run_episodes
+from sb3_roundup.zoo.models import load_for_scenario, play_policy
+from sb3_roundup.zoo.paths import shipped_view
+from sb3_roundup.zoo.shipped import (
+    CARD_SEED,
+    load_pretrained,
+    shipped_evaluation,
+    shipped_model_path,
+    shipped_models,
+    zoo_data,
+)
 
 
 @pytest.mark.parametrize("algo, env_id", shipped_models())
@@ -22,9 +32,10 @@ def test_a_shipped_model_replays_its_card(algo, env_id):
     On the machine that wrote the card every episode comes out the same; on another CPU the matrix
     products differ in their last bits and a few long episodes drift apart (1-3 in 100 seen), so
     the check is that nearly every episode has the card's outcome and the scores stay the card's."""
-    card = shipped_evaluation(algo, env_id)
-    model = load_for_scenario(algo, shipped_model_path(algo, env_id), env_id)  # still fits the observation layout
-    stats = run_episodes(env_id, model_policy(model), card["episodes"], seed=card["seed"])
+    card, view = shipped_evaluation(algo, env_id), shipped_view(algo, env_id)
+    model = load_for_scenario(algo, shipped_model_path(algo, env_id), env_id, view=view)  # still fits (through its view)
+    config = make_config(env_id)
+    stats = run_episodes(config, play_policy(model, config, view), card["episodes"], seed=card["seed"])
     assert card["seed"] == CARD_SEED
     same = stats.success == np.asarray(card["successes"])
     assert same.mean() >= 0.95, f"only {same.sum()} of {same.size} episodes have the card's outcome"
@@ -40,10 +51,12 @@ def test_a_shipped_gcmsa_acts_on_its_goal_cognition(env_id):
     import torch as th
 
     from sb3_roundup import make_vec_env
+    from sb3_roundup.env.views import ViewedVecEnv, parse_view
 
     model = load_pretrained("gcmsa", env_id)
-    assert model.policy.cognition_on_path
     env = make_vec_env(env_id, n_envs=16, seed=5)
+    view = parse_view(yaml.safe_load((zoo_data() / "models" / "gcmsa" / env_id / "config.yml").read_text()).get("view"))
+    env = env if view is None else ViewedVecEnv(env, view)
     obs = env.reset()
     rng = np.random.default_rng(0)
     for _ in range(40):  # into the episode, where targets are found and chased
@@ -51,7 +64,7 @@ def test_a_shipped_gcmsa_acts_on_its_goal_cognition(env_id):
     actor = model.actor.train(False)
     with th.no_grad():
         obs = th.as_tensor(obs, dtype=th.float32)
-        own, _, _ = actor.encoder(actor.seen(obs))  # (the lengths as the actor reads them)
+        own, _, _ = actor.encoder(obs)
         latent = actor(obs).cognition.mean
         actions = actor(obs, extras=False).actions
         assert th.allclose(actions, actor.act(own, latent), atol=1e-6)
@@ -96,8 +109,11 @@ import json, sb3_roundup
 from sb3_roundup import load_pretrained
 from sb3_roundup.zoo.shipped import shipped_models, zoo_data
 models = shipped_models()
+from sb3_roundup.zoo.recipes import load_recipes
 loaded = [type(load_pretrained(a, e)).__name__ for a, e in models]
-print(json.dumps({"file": sb3_roundup.__file__, "zoo": str(zoo_data()), "models": models, "loaded": loaded}))
+recipes = sorted(load_recipes())
+where = {"file": sb3_roundup.__file__, "zoo": str(zoo_data())}
+print(json.dumps({**where, "models": models, "loaded": loaded, "recipes": recipes}))
 """
     outside = tmp_path / "elsewhere"
     outside.mkdir()
@@ -107,3 +123,4 @@ print(json.dumps({"file": sb3_roundup.__file__, "zoo": str(zoo_data()), "models"
     assert result["file"].startswith(str(env)) and result["zoo"].startswith(str(env))  # the wheel's, not the checkout's
     assert [tuple(m) for m in result["models"]] == shipped_models()
     assert len(result["loaded"]) == len(shipped_models())
+    assert "gcmsa-4v1-view" in result["recipes"]  # the recipe files are installed with the package

@@ -1,5 +1,6 @@
 """``sb3-roundup train``: hyperparameter files, run folders, and runs that survive Ctrl-C and SIGKILL."""
 
+import hashlib
 import importlib.util
 import json
 import os
@@ -159,8 +160,14 @@ def test_a_killed_run_resumes_in_place_without_a_seam(tmp_path):
     reloaded = MADDPG.load(folder / "checkpoints" / latest["model"])
     reloaded.load_replay_buffer(folder / "checkpoints" / latest["replay_buffer"])
     assert reloaded.replay_buffer.size() * reloaded.replay_buffer.n_envs >= 3600  # the pre-kill data carried on
-    assert len(list(folder.glob("*.monitor.csv"))) == 2 and len((folder / "command.txt").read_text().splitlines()) == 2
-    assert sorted(p.name for p in folder.glob("*.progress.csv")) == ["0.progress.csv", "1.progress.csv"]
+    assert len((folder / "command.txt").read_text().splitlines()) == 2
+    # Each session's logs, gzipped once a session ends (the killed one's with the next session's).
+    assert sorted(p.name for p in folder.glob("*.csv*")) == [
+        "0.monitor.csv.gz",
+        "0.progress.csv.gz",
+        "1.monitor.csv.gz",
+        "1.progress.csv.gz",
+    ]
     log = read_training_log(folder)  # the resumed session's rows follow the killed one's
     steps = log["time/total_timesteps"]
     assert steps[-1] >= 3600 and not np.isnan(log["train/td_loss"]).all()
@@ -247,14 +254,14 @@ def test_a_trained_agent_continues_with_the_replay_buffer_saved_beside_it(tmp_pa
     assert MADDPG.load(continued / "roundup-3v1.zip").num_timesteps == latest["timesteps"] + 1200
     # The final model has no buffer beside it: the continued run says its buffer starts empty. The
     # -params given are laid over the saved hyperparameters, except those of its networks and buffer.
-    changed = [*QUICK[:2], "--eval-freq", "0", "-params", "n_envs:2", "saturation_penalty:0.5", "learning_rate:1.0e-4"]
+    changed = [*QUICK[:2], "--eval-freq", "0", "-params", "n_envs:2", "tau:0.02", "learning_rate:1.0e-4"]
     main(["train", "maddpg", "-n", "600", "-f", str(tmp_path), "-i", str(first / "roundup-3v1.zip"), *changed])
     saved = MADDPG.load(first / "roundup-3v1.zip")
     starts = saved.num_timesteps + saved.learning_starts  # it refills learning_starts transitions first
     assert f"with an empty replay buffer: updates start at {starts:,} agent-steps" in capsys.readouterr().out
     third = MADDPG.load(tmp_path / "maddpg" / "roundup-3v1_3" / "roundup-3v1.zip")
     assert third.learning_starts == starts
-    assert third.saturation_penalty == 0.5 and third.learning_rate == 1e-4
+    assert third.tau == 0.02 and third.learning_rate == 1e-4
     with pytest.raises(SystemExit, match="2"):
         main(["train", "maddpg", "-i", str(first / "roundup-3v1.zip"), "-f", str(tmp_path), "-params", "buffer_size:100"])
     assert "-params ['buffer_size'] cannot change a --trained-agent model" in capsys.readouterr().err
@@ -298,29 +305,27 @@ def test_evaluate_enjoy_compare_and_plot_a_trained_run(tmp_path, capsys):
         main(["plot", str(tmp_path / "maddpg" / "roundup-3v1_1"), "-o", str(out)])  # never overwritten silently
 
 
-def test_a_heldout_record_scores_its_model_by_content_not_by_file_time(tmp_path):
-    import hashlib
+def test_a_score_record_scores_its_model_by_content_not_by_file_time(tmp_path):
+    from sb3_roundup.zoo.scores import current
 
-    from sb3_roundup.zoo.compare import record_is_current
-
-    model, record_file = tmp_path / "roundup-3v1.zip", tmp_path / "heldout.json"
+    model = tmp_path / "roundup-3v1.zip"
     model.write_bytes(b"weights")
-    record_file.write_text("{}")
     record = {"model_sha256": hashlib.sha256(b"weights").hexdigest()}
     os.utime(model, (2e9, 2e9))  # a copy that made the model look newer than its record
-    assert record_is_current(record, record_file, model)
+    assert current(record, model)
     model.write_bytes(b"other weights")
     os.utime(model, (1e9, 1e9))  # a restored model that looks older than the record
-    assert not record_is_current(record, record_file, model)
-    assert record_is_current({}, record_file, model)  # a record from before the digest: by file time
-    os.utime(model, (2e9, 2e9))
-    assert not record_is_current({}, record_file, model)
+    assert not current(record, model)
     model.unlink()
-    assert record_is_current(record, record_file, model)  # a run kept without its model
+    assert current(record, model)  # a run kept without its model
 
 
 def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
-    from sb3_roundup.zoo.compare import compare, finished_run, mean_interval
+    from sb3_roundup.zoo.compare import compare
+    from sb3_roundup.zoo.intervals import mean_interval
+    from sb3_roundup.zoo.recipes import get_recipe
+    from sb3_roundup.zoo.runs import RunIndex, key_of_run
+    from sb3_roundup.zoo.schedule import plan
     from sb3_roundup.zoo.shipped import ship
 
     kwargs = dict(seeds=2, n_timesteps=480, log_folder=tmp_path, n_episodes=4, eval_freq=240, verbose=0)
@@ -329,7 +334,8 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     for name in ("table.md", "results.json", "fig12_team_reward.png", "fig13_success.png"):
         assert (out / name).stat().st_size > 0, name
     table = (out / "table.md").read_text()
-    assert "| maddpg | 2 |" in table and "| scripted | 1 |" in table
+    assert "| maddpg | maddpg, trained on the preset | 2 | 0.00 (2 seeds, no interval) |" in table
+    assert "| scripted | scripted controller" in table
     assert [list(c["timesteps"]) for c in results[0].curves] == [[240, 480]] * 2  # the curve points of each seed
     # Shipping one seed of the comparison: its card lists every seed and says why this one.
     run = tmp_path / "maddpg" / "roundup-3v1_2"
@@ -338,36 +344,30 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     target = ship(run, n_episodes=2, zoo_folder=tmp_path / "zoo", comparison=out / "results.json", why="the median seed")
     card = (target / "README.md").read_text()
     assert "| 0 | roundup-3v1_1 | 0.00 |  |" in card and "| 1 | roundup-3v1_2 | 0.00 | shipped |" in card
-    assert "Why this seed: the median seed" in card
+    assert "Why this seed: the median seed" in card and "4 validation episodes (seeded 1000000 + k" in card
     for run in (tmp_path / "maddpg").iterdir():
-        (run / "roundup-3v1.zip").unlink()  # runs kept without their models, as docs/results.md's are
+        (run / "roundup-3v1.zip").unlink()  # runs kept without their models, as results/ keeps them
     again, results_again = compare(["maddpg"], "roundup-3v1", **kwargs)
     assert again != out and len(list((tmp_path / "maddpg").iterdir())) == 2  # reused, not retrained
-    assert results_again[0].success == results[0].success  # the held-out scores, read back
+    assert results_again[0].success == results[0].success  # the validation scores, read back
 
-    # A named variant trains as its algorithm with its overrides, and only such a run is reused for it.
+    # A variant trains as its algorithm with its overrides, and only such a run is reused for it.
     variant_out, _ = compare(["gcmsa-no-consistency"], "roundup-3v1", **{**kwargs, "seeds": 1})
-    args = yaml.safe_load((tmp_path / "gcmsa" / "roundup-3v1_1" / "roundup-3v1" / "args.yml").read_text())
+    variant_run = tmp_path / "gcmsa" / "roundup-3v1_1"
+    args = yaml.safe_load((variant_run / "roundup-3v1" / "args.yml").read_text())
     assert args["hyperparams"] == {"alpha": 0.0, "lambda_scd": 0.0, "beta": 0.0}
-    assert finished_run(tmp_path, "gcmsa", "roundup-3v1", 0, 480) is None  # not a run of plain gcmsa
-    assert finished_run(tmp_path, "gcmsa", "roundup-3v1", 0, 480, {"alpha": 0, "lambda_scd": 0, "beta": 0}) is not None
+    index = RunIndex(tmp_path)
+    plain = plan(get_recipe("gcmsa"), "roundup-3v1", 0, 480)[0].key
+    variant = plan(get_recipe("gcmsa-no-consistency"), "roundup-3v1", 0, 480)[0].key
+    assert index.runs("gcmsa", "roundup-3v1", plain) == []  # not a run of plain gcmsa
+    assert index.runs("gcmsa", "roundup-3v1", variant) == [variant_run] and key_of_run(variant_run) == variant
     with pytest.raises(ValueError, match="has no run"):
-        ship(
-            tmp_path / "gcmsa" / "roundup-3v1_1",
-            n_episodes=2,
-            zoo_folder=tmp_path / "zoo",
-            comparison=out / "results.json",
-            why="x",
-        )
+        ship(variant_run, n_episodes=2, zoo_folder=tmp_path / "zoo", comparison=out / "results.json", why="x")
     # A variant's run ships with the comparison that holds it: its card lists the variant's seeds.
-    variant = ship(
-        tmp_path / "gcmsa" / "roundup-3v1_1",
-        n_episodes=2,
-        zoo_folder=tmp_path / "zoo",
-        comparison=variant_out / "results.json",
-        why="the only seed",
+    shipped = ship(
+        variant_run, n_episodes=2, zoo_folder=tmp_path / "zoo", comparison=variant_out / "results.json", why="the only seed"
     )
-    assert "| 0 | roundup-3v1_1 |" in (variant / "README.md").read_text()
+    assert "| 0 | roundup-3v1_1 |" in (shipped / "README.md").read_text()
 
     mean, low, high = mean_interval([0.2, 0.4, 0.9, 0.5])
     assert low < mean < high and mean == pytest.approx(0.5)
@@ -375,24 +375,33 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
 
 
 def test_compare_trains_a_curriculum_with_a_rehearsal_in_three_stages_then_reuses_them(tmp_path, monkeypatch):
-    from sb3_roundup.zoo.compare import compare
-    from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum
+    import shutil
 
-    rehearsal = {"arena_size": 2000.0}
-    monkeypatch.setitem(
-        CURRICULA,
-        "rehearsed",
-        Curriculum(
-            "gcmsa",
-            "roundup-4v1",
-            0.25,
-            0,
-            rehearsal=rehearsal,
-            rehearsal_share=0.25,
-            shared_hyperparams={"beta": 0.0},
-            first_env_kwargs={"arena_size": 3000.0},
-        ),
+    from sb3_roundup.zoo import recipes
+    from sb3_roundup.zoo.compare import compare
+
+    folder = tmp_path / "recipes"
+    shutil.copytree(recipes.recipes_folder(), folder)
+    (folder / "rehearsed.yml").write_text(
+        yaml.safe_dump(
+            {
+                "description": "a test rehearsal",
+                "algo": "gcmsa",
+                "hyperparams": {"beta": 0.0},
+                "stages": [
+                    {"env": "roundup-4v1", "share": 0.25, "env_kwargs": {"arena_size": 3000.0}},
+                    {
+                        "share": 0.25,
+                        "start": "actor",
+                        "env_kwargs": {"arena_size": 2000.0},
+                        "hyperparams": {"critic_warmup": 0},
+                    },
+                    {"start": "model"},
+                ],
+            }
+        )
     )
+    monkeypatch.setattr(recipes, "recipes_folder", lambda: folder)
     # 4 episodes of roundup-3v1: one on roundup-4v1 in a 3 km arena, one on roundup-3v1 in a 2 km arena, two on roundup-3v1.
     kwargs = dict(seeds=1, n_timesteps=2400, log_folder=tmp_path, n_episodes=2, eval_freq=600, verbose=0)
     _, results = compare(["rehearsed"], "roundup-3v1", **kwargs)
@@ -403,12 +412,17 @@ def test_compare_trains_a_curriculum_with_a_rehearsal_in_three_stages_then_reuse
     one = yaml.safe_load((stage_one / "roundup-4v1" / "args.yml").read_text())
     assert one["env_kwargs"] == {"arena_size": 3000.0}
     assert one["hyperparams"] == {"beta": 0.0} and two["hyperparams"] == {"beta": 0.0, "critic_warmup": 0}  # every stage
-    assert two["env_kwargs"] == rehearsal and two["init_actor"] == str(stage_one / "roundup-4v1.zip")
+    assert two["env_kwargs"] == {"arena_size": 2000.0} and two["init_actor"] == str(stage_one / "roundup-4v1.zip")
     assert three["env_kwargs"] == {} and three["trained_agent"] == str(stage_two / "checkpoints" / "rl_model_600_steps.zip")
     assert results[0].runs == [str(stage_three)]
     assert load_for_scenario("gcmsa", stage_three / "roundup-3v1.zip", "roundup-3v1").num_timesteps == 600 + 1200
     _, again = compare(["rehearsed"], "roundup-3v1", **kwargs)
     assert len(list((tmp_path / "gcmsa").iterdir())) == 3 and again[0].runs == results[0].runs  # reused
+    # Kept without any model or checkpoint (as results/ keeps runs), the last stage's score is read back.
+    for path in [*(tmp_path / "gcmsa").glob("*/*.zip"), *(tmp_path / "gcmsa").glob("*/checkpoints")]:
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    _, kept = compare(["rehearsed"], "roundup-3v1", **kwargs)
+    assert kept[0].runs == results[0].runs and kept[0].success == results[0].success
 
 
 def test_success_over_training_is_the_area_under_the_curve_over_its_span():

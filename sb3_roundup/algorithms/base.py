@@ -18,13 +18,12 @@ from __future__ import annotations
 import copy
 import functools
 import io
-import math
 import pathlib
 import warnings
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch as th
@@ -41,9 +40,6 @@ from sb3_roundup.atomic import atomic_file
 from sb3_roundup.env.observation import ObservationLayout
 from sb3_roundup.policies.attention import SoftAttention, attention_entropy, folding
 from sb3_roundup.policies.base import ActorOutput, CentralisedPolicy, CriticOutput
-
-#: An action this close to +-1 counts as saturated (``train/saturated_actions``, ``saturation_penalty``).
-SATURATED = 0.99
 
 SelfCentralised = TypeVar("SelfCentralised", bound="CentralisedOffPolicyAlgorithm")
 
@@ -108,6 +104,10 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
     """
 
     policy: CentralisedPolicy
+    #: Policy options of earlier releases, by name: the value that left the networks as they are now.
+    retired_policy_kwargs: ClassVar[dict[str, Any]] = {}
+    #: Why a retired option, where it was on, cannot be loaded (one line per option, or ``""``).
+    retired_because: ClassVar[dict[str, str]] = {}
 
     def __init__(
         self,
@@ -130,7 +130,6 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         critic_warmup: int = 0,
         actor_anchor: float = 0.0,
         actor_anchor_steps: int = 0,
-        saturation_penalty: float = 0.0,
         n_steps: int = 1,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
@@ -150,8 +149,6 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             raise ValueError(f"actor_anchor={actor_anchor!r} is invalid: must be a number >= 0")
         if not isinstance(actor_anchor_steps, int) or actor_anchor_steps < 0:
             raise ValueError(f"actor_anchor_steps={actor_anchor_steps!r} is invalid: must be an integer >= 0")
-        if not saturation_penalty >= 0:
-            raise ValueError(f"saturation_penalty={saturation_penalty!r} is invalid: must be a number >= 0")
         if not isinstance(n_steps, int) or isinstance(n_steps, bool) or n_steps < 1:
             raise ValueError(f"n_steps={n_steps!r} is invalid: must be an integer >= 1")
         if target_policy_noise < 0 or target_noise_clip < 0:
@@ -190,7 +187,6 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         self.max_grad_norm = max_grad_norm
         self.critic_warmup = critic_warmup
         self.actor_anchor, self.actor_anchor_steps = actor_anchor, actor_anchor_steps
-        self.saturation_penalty = saturation_penalty
         self.n_steps = n_steps  # after SB3's __init__, which sets its own (1: its n-step buffer is not ours)
         self.anchor_actor: th.nn.Module | None = None
         if self._env_structure is not None:
@@ -253,11 +249,22 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         **kwargs: Any,
     ) -> SelfCentralised:
         """SB3's ``load``; with an env, first checks that it has the agents and observation layout the
-        checkpoint was trained on, and says which differ."""
+        checkpoint was trained on, and says which differ. Policy options of earlier releases that
+        this one no longer has (:attr:`retired_policy_kwargs`) are dropped where they were off, and
+        refused, with the reason, where they were on."""
+        if not isinstance(path, io.BufferedIOBase):
+            data, _, _ = load_from_zip_file(path, device="cpu", custom_objects=custom_objects)
+            policy_class = (data or {}).get("policy_class")
+            known = tuple(cls.policy_aliases.values())
+            if isinstance(policy_class, type) and known and not issubclass(policy_class, known):
+                raise ValueError(f"{path} holds a {policy_class.__name__} policy, not one of {cls.__name__}'s")
+            saved = dict((data or {}).get("policy_kwargs") or {})
+            kept = cls._current_policy_kwargs(saved, path)
+            if kept != saved:
+                custom_objects = {**(custom_objects or {}), "policy_kwargs": kept}
         if env is not None:
             if isinstance(path, io.BufferedIOBase):
                 raise ValueError("load a checkpoint from a path when passing env (the layout check reads it twice)")
-            data, _, _ = load_from_zip_file(path, device="cpu", custom_objects=custom_objects)
             if isinstance(env, VecEnv) and data is not None and "obs_layout" in data:
                 n_agents, layout = arena_structure(env)
                 if (n_agents, layout) != (data["n_agents"], data["obs_layout"]):
@@ -267,6 +274,18 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
                     )
         model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
         return model  # type: ignore[return-value]
+
+    @classmethod
+    def _current_policy_kwargs(cls, saved: dict[str, Any], path: Any) -> dict[str, Any]:
+        """``saved`` without the retired options that were off; a ``ValueError`` for one that was on."""
+        kept = dict(saved)
+        for name, neutral in cls.retired_policy_kwargs.items():
+            if name in kept and kept.pop(name) != neutral:
+                raise ValueError(
+                    f"checkpoint {path} was saved with the policy option {name}={saved[name]!r}, which this release "
+                    f"no longer has: {cls.retired_because.get(name, 'it was removed')}"
+                )
+        return kept
 
     def learn(  # type: ignore[override]
         self: SelfCentralised,
@@ -396,28 +415,15 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         if own.attention_weights is not None and self._unlogged("attention_entropy", logs):
             logs["attention_entropy"].append(attention_entropy(own.attention_weights).item())
         loss = pg_loss + self._extra_actor_loss(data, own, critic_output, logs)
-        if self.saturation_penalty > 0:
-            loss = loss + self._saturation_loss(own, logs)
         return loss if self.anchor_actor is None else loss + self._anchor_loss(data, own, logs)
 
     def _unlogged(self, key: str, logs: dict[str, list[float]]) -> bool:
         """Whether ``train/{key}`` has no value yet in the logs' current row, nor in this ``train()``
         call's ``logs``. Diagnostics that no loss needs (attention entropies, latent spread) are
         computed only then, once per row: SB3's logger keeps one value per key until it dumps the
-        row, so computing them at every update (2-3% of GCMSA's) would only overwrite them."""
+        row, so computing them at every update would only overwrite them."""
         logger = getattr(self, "_logger", None)  # none before learn() sets it up
         return key not in logs and (logger is None or f"train/{key}" not in logger.name_to_value)
-
-    def _saturation_loss(self, own: ActorOutput, logs: dict[str, list[float]]) -> th.Tensor:
-        """``saturation_penalty`` times the mean of ``max(0, |u| - atanh(SATURATED))^2`` over the actions'
-        pre-tanh values u: zero wherever |action| <= SATURATED, so it only pulls the actor out of the
-        tanh's flat ends, where the critic's gradient vanishes and a DDPG actor stays stuck."""
-        assert own.preactivation is not None, "the actor must return its pre-tanh values (extras=True)"
-        excess = F.relu(own.preactivation.abs() - math.atanh(SATURATED))
-        penalty = excess.square().mean()
-        logs["saturation_loss"].append(penalty.item())
-        logs["saturated_actions"].append((own.actions.abs() > SATURATED).float().mean().item())
-        return self.saturation_penalty * penalty
 
     def _anchor_loss(self, data: JointReplayBufferSamples, own: ActorOutput, logs: dict[str, list[float]]) -> th.Tensor:
         """``actor_anchor`` (decayed) times the mean squared distance from the starting actor's actions."""

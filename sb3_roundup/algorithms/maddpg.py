@@ -50,11 +50,6 @@ class MADDPG(CentralisedOffPolicyAlgorithm):
         could do while a fresh critic is still wrong. 0 (the default) adds nothing.
     :param actor_anchor_steps: gradient steps after ``critic_warmup`` over which ``actor_anchor``
         falls linearly to 0 (0: it stays constant).
-    :param saturation_penalty: weight of a penalty on the actor's pre-tanh outputs beyond atanh(0.99),
-        added to the actor loss: it is zero while every action stays inside [-0.99, 0.99] and pulls
-        an actor back out of the tanh's flat ends, where the policy gradient vanishes (it did not stop
-        the fine-tuning collapse of docs/results.md, "roundup-6v2"). 0 (the default) adds nothing;
-        with it, ``train/saturated_actions`` logs the share of actions beyond 0.99.
     :param n_steps: steps of reward summed in each TD target (n-step returns, as SB3's ``n_steps``
         for TD3 and SAC), bootstrapping with ``gamma ** n`` from the n-th next observation, or
         sooner where the episode ends. 1 (the default) is the one-step target.

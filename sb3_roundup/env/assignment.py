@@ -1,7 +1,6 @@
 """Sharing UAVs out among targets: greedy nearest pair first, at most ceil(N / targets) to each.
 
-Used by the scripted controller (on what the UAVs observe) and by the reward's balanced focus
-(``RoundupConfig.shaping_focus="balanced"``, on true positions), so that both split a team the same way.
+Used by the scripted controller, on what the UAVs observe.
 """
 
 from __future__ import annotations

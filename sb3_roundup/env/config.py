@@ -13,9 +13,6 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-#: The values of ``RoundupConfig.shaping_focus``.
-SHAPING_FOCUS = ("nearest", "balanced")
-
 
 @dataclass(frozen=True)
 class RoundupConfig:
@@ -54,23 +51,6 @@ class RoundupConfig:
     :param reward_boundary: delta of Eq. 19, the weight of the boundary penalty r_bou (Eq. 17).
     :param reward_collision: penalty per step for touching an obstacle or another UAV.
     :param reward_success: team reward for each target rounded up (the flag * 10 of Eq. 18-19).
-    :param shaping_detected_only: compute the distance and angle terms from detected targets only
-        (what the observations show; an undetected target then counts as not begun). Off by default:
-        on the full roundup-3v1 GCMSA learned better with the shaping on every target's true position
-        (0.91 against 0.79 mean success over 4 seeds at 400k agent-steps; docs/environment.md).
-    :param shaping_focus: which target each UAV's distance and angle terms score (its *focus*):
-        ``"nearest"`` (the default), the nearest pursued target; ``"balanced"``, the target the
-        greedy nearest-pair assignment gives it, at most ceil(N / pursued targets) UAVs to each (the
-        scripted controller's split), so that the shaping asks for teams of encirclers rather than
-        for every UAV on the nearest target. The same with one target; a training aid for the
-        two-target presets (docs/results.md, "roundup-6v2"). With ``shaping_detected_only`` a
-        detection re-splits the team, which can move a UAV's focus further away.
-    :param observe_caught_targets: a caught target's observation token keeps its position, heading
-        and known flag (True, as in sb3-roundup 0.1), or is zeros but for its caught flag (False, the
-        default), so that the UAVs attend to the targets still to round up. Only two-target presets
-        see a caught target before their episode ends: there a roundup-4v1 GCMSA actor, unchanged,
-        rounded up both targets of roundup-6v2 in a 2.5 km arena in 80-84% of 100 episodes with
-        caught targets hidden against 4-7% with them shown (two actors; docs/results.md, "roundup-6v2").
     """
 
     arena_size: float = 2500.0
@@ -101,9 +81,6 @@ class RoundupConfig:
     reward_boundary: float = 0.5
     reward_collision: float = 0.5
     reward_success: float = 10.0
-    shaping_detected_only: bool = False
-    shaping_focus: str = "nearest"
-    observe_caught_targets: bool = False
 
     def __post_init__(self) -> None:
         if self.interception_radius is None:
@@ -161,12 +138,6 @@ class RoundupConfig:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 fail(name, "must be a finite number >= 0")
-        if not isinstance(self.shaping_detected_only, bool):
-            fail("shaping_detected_only", "must be true or false")
-        if not isinstance(self.observe_caught_targets, bool):
-            fail("observe_caught_targets", "must be true or false")
-        if self.shaping_focus not in SHAPING_FOCUS:
-            fail("shaping_focus", f"must be one of {list(SHAPING_FOCUS)}")
         if self.n_uavs < self.min_encirclers:
             fail("n_uavs", f"must be >= min_encirclers={self.min_encirclers}")
         if self.perception_range >= self.detection_range:
@@ -236,7 +207,7 @@ def make_config(scenario: str | RoundupConfig = "roundup-3v1", **overrides: Any)
 #: Overrides that make roundup-3v1 easy, for quick learning checks: an almost static target in a
 #: small open arena, a wide capture ring, 50-step episodes. Random play still scores 0 there. The
 #: reward weights are pinned: with a static target the spreading term matters less, and at the
-#: default weight (0.5) it slows early learning (0.32 success after 36k agent-steps, against 0.86).
+#: default weight (0.5) it slows early learning.
 EASY_SETTING: dict[str, Any] = dict(
     reward_distance=0.5,
     reward_angle=0.05,

@@ -164,9 +164,7 @@ class RoundupCore:
 
         active = ~self.caught
         newly_caught = active & self.success_mask()
-        rewards, terms = compute_rewards(
-            position, self.target_pos, self.obstacle_pos, active, self.known, newly_caught, collided, cfg
-        )
+        rewards, terms = compute_rewards(position, self.target_pos, self.obstacle_pos, active, newly_caught, collided, cfg)
         self.caught = self.caught | newly_caught
         self.team_return += rewards.sum(axis=1)
         terminated = self.caught.all(axis=1)
@@ -250,7 +248,6 @@ class RoundupCore:
             cfg.arena_size,
             cfg.obstacle_radius,
             cfg.uav_radius,
-            cfg.observe_caught_targets,
         )
 
 

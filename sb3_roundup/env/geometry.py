@@ -16,8 +16,8 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray:
 def reduce_small(ufunc: np.ufunc, array: np.ndarray, axis: int = -1) -> np.ndarray:
     """``ufunc.reduce`` along a short axis, as a loop over its entries.
 
-    numpy reduces a tiny trailing axis (N agents, M targets) 10-20x slower than it combines
-    whole arrays, and these reductions sit in the simulator's hot path.
+    numpy reduces a tiny trailing axis (N agents, M targets) far slower than it combines whole
+    arrays (BENCHMARKS.md), and these reductions sit in the simulator's hot path.
     """
     parts = np.moveaxis(np.asarray(array), axis, 0)
     result = parts[0]

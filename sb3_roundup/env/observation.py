@@ -15,9 +15,8 @@ obstacles   O      dx / L, dy / L, surface distance / D, radius / L
 
 A target token is all zeros until some UAV has detected that target (shared detection); once
 known it stays known until it is caught. A caught target's token is zeros again but for its
-caught flag (``RoundupConfig.observe_caught_targets=False``, the default): the policies see the
-targets still to round up, and an attention masked on ``known`` drops the caught ones. With
-``observe_caught_targets=True`` it keeps its position, heading and known flag (sb3-roundup 0.1).
+caught flag: the policies see the targets still to round up, and an attention masked on
+``known`` drops the caught ones (sb3-roundup 0.1 kept a caught target's position in its token).
 Policies should use :class:`ObservationLayout` rather than offsets.
 """
 
@@ -119,12 +118,8 @@ def build_observations(
     arena_size: float,
     obstacle_radius: float,
     uav_radius: float,
-    observe_caught: bool = False,
 ) -> np.ndarray:
-    """Observations ``(B, N, size)`` float32 for every UAV of every arena, in the layout above.
-
-    :param observe_caught: keep a caught target's position, heading and known flag in its token.
-    """
+    """Observations ``(B, N, size)`` float32 for every UAV of every arena, in the layout above."""
     n_arenas, n_uavs = uav_pos.shape[:2]
     layout = ObservationLayout.build(n_uavs, target_pos.shape[1], obstacle_pos.shape[1])
     out = np.empty((n_arenas, n_uavs, layout.size), dtype=np.float32)
@@ -138,7 +133,7 @@ def build_observations(
 
     targets = layout.targets.take(out)  # (B, N, M, 7)
     t_off = target_pos[:, None, :, :] - uav_pos[:, :, None, :]
-    visible = (known if observe_caught else known & ~caught)[:, None, :]
+    visible = (known & ~caught)[:, None, :]
     targets[..., :2] = np.where(visible[..., None], t_off * scale, 0.0)
     targets[..., 2] = np.where(visible, norm(t_off) * diagonal, 0.0)
     targets[..., 3] = np.where(visible, np.cos(target_heading)[:, None, :], 0.0)

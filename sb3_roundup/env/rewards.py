@@ -4,9 +4,7 @@ Every term lies in [-1, 0] (the success bonus aside), then is weighted by the co
 ``RoundupConfig`` (alpha, beta, gamma, delta of Eq. 19).
 
 **What the distance and angle terms score.** Each UAV works on its *focus*: the nearest target
-not yet caught (with ``shaping_detected_only``: the nearest detected one; with
-``shaping_focus="balanced"``: the one the greedy assignment of at most ceil(N / M) UAVs per target
-gives it). The two terms are means over the M targets:
+not yet caught. The two terms are means over the M targets:
 
 * a caught target scores 0 (its job is done: the best value);
 * an uncaught target that is not the UAV's focus scores -1 (the worst value);
@@ -14,10 +12,10 @@ gives it). The two terms are means over the M targets:
 
 So catching a target never lowers a UAV's distance term, nor its catchers' angle terms (the caught
 target goes to the best value, and a UAV that moves its focus on to another target moves that
-target up from the worst value). By default the terms use every target's true position, before
-any UAV has detected it: a training signal the centralised critics cannot see (their
-observations hold zeros for an undetected target); ``shaping_detected_only`` restricts them to
-what the team knows, which learned worse on the full task (docs/environment.md).
+target up from the worst value). The terms use every target's true position, before any UAV has
+detected it: a training signal the centralised critics cannot see (their observations hold zeros
+for an undetected target); shaping on detected targets only learned worse on the full task
+(docs/environment.md).
 
 * r_d (Eq. 14) on the focus at distance d: 0 within the capture distance c,
   ``-0.5 (d - c) / (D_a - c)`` out to the detection range D_a, and
@@ -46,7 +44,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from sb3_roundup.env.assignment import assign_targets
 from sb3_roundup.env.config import RoundupConfig
 from sb3_roundup.env.encirclement import encirclement_context
 from sb3_roundup.env.geometry import TWO_PI, nearest_wall_distance, norm, reduce_small
@@ -63,15 +60,6 @@ def focus_targets(uav_pos: np.ndarray, target_pos: np.ndarray, pursued: np.ndarr
         focus = np.where(closer, j, focus)
         best = np.where(closer, dist[..., j], best)
     return focus, best
-
-
-def assigned_targets(uav_pos: np.ndarray, target_pos: np.ndarray, pursued: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each UAV's assigned target ``(B, N)`` (:func:`~sb3_roundup.env.assignment.assign_targets`) and the
-    distance to it ``(B, N)`` (inf if none): the focus of ``shaping_focus="balanced"``."""
-    group = assign_targets(uav_pos, target_pos, pursued)
-    focus = np.maximum(group, 0)
-    chosen = target_pos[np.arange(len(group))[:, None], focus]  # (B, N, 2)
-    return focus, np.where(group >= 0, norm(uav_pos - chosen), np.inf)
 
 
 def angular_gaps(bearing: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -133,7 +121,6 @@ def compute_rewards(
     target_pos: np.ndarray,
     obstacle_pos: np.ndarray,
     active: np.ndarray,
-    known: np.ndarray,
     newly_caught: np.ndarray,
     collided: np.ndarray,
     cfg: RoundupConfig,
@@ -141,17 +128,12 @@ def compute_rewards(
     """Per-UAV rewards ``(B, N)`` and the unweighted terms that make them up.
 
     :param active: ``(B, M)`` targets not caught before this step (those the UAVs pursue).
-    :param known: ``(B, M)`` targets the team has detected (used with ``cfg.shaping_detected_only``).
     :param newly_caught: ``(B, M)`` targets rounded up on this step.
     :param collided: ``(B, N)`` UAVs that touched an obstacle or another UAV on this step.
     """
     n_arenas, n_uavs = uav_pos.shape[:2]
     n_targets = target_pos.shape[1]
-    pursued = active & known if cfg.shaping_detected_only else active
-    if cfg.shaping_focus == "balanced":
-        focus, dist = assigned_targets(uav_pos, target_pos, pursued)
-    else:
-        focus, dist = focus_targets(uav_pos, target_pos, pursued)
+    focus, dist = focus_targets(uav_pos, target_pos, active)
     has_focus = np.isfinite(dist)
     focus_pos = target_pos[np.arange(n_arenas)[:, None], focus]  # (B, N, 2)
     to_uav = uav_pos - focus_pos

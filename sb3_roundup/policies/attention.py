@@ -12,10 +12,8 @@ from torch import nn
 
 #: From this many tokens on, one query over its own tokens takes ``SoftAttention._one_query`` inside
 #: :func:`folding`. It does fewer multiply-adds at any count, but part of them as batched products
-#: of tiny matrices, which torch runs slowly on CPU: GCMSA's update (batch 256) is 5%, 14% and 13%
-#: faster with it on roundup-4v1, 6v2 and 8v2 (5, 8 and 10 tokens per UAV; BENCHMARKS.md, the column
-#: without the fold). At roundup-3v1's 4 it is about even on a third-generation EPYC and 2-13%
-#: faster per agent-step on a fourth-generation one (BENCHMARKS.md), so it starts at 4.
+#: of tiny matrices, which torch runs slowly on CPU; where it starts to pay is measured by
+#: ``benchmarks/fold_threshold.py`` (BENCHMARKS.md).
 FOLD_FROM_TOKENS = 4
 
 

@@ -22,7 +22,7 @@ class Gaussian(NamedTuple):
         return self.mean + self.log_std.exp() * th.randn_like(self.mean)
 
     def detach(self) -> Gaussian:
-        """The same distribution with gradients stopped (the stop_grad of Eq. 29 in DESIGN.md)."""
+        """The same distribution with gradients stopped (the stop_grad of Eq. 29; docs/algorithms.md)."""
         return Gaussian(self.mean.detach(), self.log_std.detach())
 
 

@@ -23,13 +23,6 @@ ALGOS: dict[str, type[BaseAlgorithm]] = {
     "tqc": TQC,
 }
 
-#: Named variants ``sb3-roundup compare`` trains and tables beside the algorithms: the algorithm and the
-#: hyperparameters laid over its block (a run of ``train ALGO -params ...`` with the same ones counts).
-VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
-    # The ablation of the consistency losses (Eq. 26, 29, 30): GCMSA with alpha = lambda = beta = 0.
-    "gcmsa-no-consistency": ("gcmsa", {"alpha": 0.0, "lambda_scd": 0.0, "beta": 0.0}),
-}
-
 #: Algorithms that take an ``action_noise`` (the zoo's ``noise_type`` / ``noise_std`` keys).
 OFF_POLICY = ("gcmsa", "maddpg", "td3", "sac", "ddpg", "tqc")
 

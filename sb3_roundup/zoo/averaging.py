@@ -1,13 +1,12 @@
 """A run's actor averaged over its checkpoints: stochastic weight averaging (Izmailov et al., 2018)
-along the run, for an actor to carry over to another preset.
+along the run.
 
-A roundup-4v1 GCMSA actor acting on the two-target presets (the zero-shot curricula of
-``sb3_roundup.zoo.curriculum``) is a policy far from the states it was trained on, and how well
-it does there swings from one checkpoint to the next (0.35-0.71 success on roundup-6v2's
-validation episodes over the second half of three stage-1 runs), while on roundup-4v1 itself
-they all round up their target. The mean of the actors of the run's second half, one network
-with the same architecture, did there as well as the best of them or better on each of three runs
-(docs/results.md, "One actor for the second half of stage 1").
+An actor played far from the states it was trained on (a roundup-4v1 actor on a two-target preset
+through a view) does much better at some checkpoints than at others, while on its own preset they
+all do alike; the mean of the actors of a late part of the run is one network of the same
+architecture that does not depend on which checkpoint happened to be last. A recipe's
+``average_from`` (``zoo/recipes/``) picks the part, on validation episodes; the measurements are in
+the lab notebook (``docs/``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The zoo's training callbacks: evaluation on held-out episodes, and checkpoints a killed run resumes from.
+"""The zoo's training callbacks: evaluation on validation episodes, and checkpoints a killed run resumes from.
 
 Both count agent-steps (``model.num_timesteps``), as every step count of the package does.
 """
@@ -17,11 +17,14 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_roundup.atomic import atomic_file
 from sb3_roundup.env.config import make_config
-from sb3_roundup.evaluation import EpisodeStats, model_policy, run_episodes
+from sb3_roundup.env.views import ReductionView
+from sb3_roundup.evaluation import EpisodeStats, run_episodes
+from sb3_roundup.protocol import VALIDATION_SEED
+from sb3_roundup.zoo.models import play_policy
 
-#: Evaluation episode k of a training run is seeded with EVAL_SEED + k: never a training arena's seed
-#: (arena k trains from seed + k), nor an episode of ``sb3-roundup evaluate``'s held-out set.
-EVAL_SEED = 1_000_000
+#: Evaluation episode k of a training run is seeded with EVAL_SEED + k: the first validation episodes
+#: (``sb3_roundup.protocol``), never a training arena's seed (arena k trains from seed + k).
+EVAL_SEED = VALIDATION_SEED
 #: The file in a run's checkpoint folder that names the newest complete checkpoint. It is written
 #: last, after the model and the replay buffer, so it never points at a half-written checkpoint.
 LATEST = "latest.yml"
@@ -60,7 +63,8 @@ class Evaluations:
 
 
 class RoundupEvalCallback(BaseCallback):
-    """Every ``eval_freq`` agent-steps, play ``n_episodes`` held-out episodes with the deterministic policy,
+    """Every ``eval_freq`` agent-steps, play ``n_episodes`` validation episodes with the deterministic policy
+    (through ``view``, the run's observation view, if any),
     log ``eval/success_rate``, ``eval/team_reward`` (the paper's, summed over the UAVs),
     ``eval/length`` and ``eval/targets_caught`` (mean targets rounded up per episode), append each
     episode's success, team reward and length to ``evaluations.npz`` and keep ``best_model.zip`` by
@@ -80,10 +84,12 @@ class RoundupEvalCallback(BaseCallback):
         n_episodes: int,
         n_eval_envs: int,
         verbose: int = 1,
+        view: ReductionView | None = None,
     ) -> None:
         super().__init__(verbose)
-        self.env_id, self.env_kwargs = env_id, env_kwargs
-        self.n_targets = make_config(env_id, **env_kwargs).n_targets
+        self.env_id, self.env_kwargs, self.view = env_id, env_kwargs, view
+        self.config = make_config(env_id, **env_kwargs)
+        self.n_targets = self.config.n_targets
         self.run_folder = run_folder
         self.eval_freq, self.n_episodes, self.n_eval_envs = eval_freq, n_episodes, max(1, n_eval_envs)
         self.evaluations = Evaluations(run_folder / "evaluations.npz")
@@ -98,11 +104,11 @@ class RoundupEvalCallback(BaseCallback):
 
     def evaluate(self) -> EpisodeStats:
         self.last_eval = self.num_timesteps
-        policy = model_policy(self.model)
+        policy = play_policy(self.model, self.config, self.view)
         batches = []
         for start in range(0, self.n_episodes, self.n_eval_envs):
             count = min(self.n_eval_envs, self.n_episodes - start)
-            batches.append(run_episodes(self.env_id, policy, count, seed=EVAL_SEED + start, **self.env_kwargs))
+            batches.append(run_episodes(self.config, policy, count, seed=EVAL_SEED + start))
         stats = EpisodeStats(
             *(np.concatenate([getattr(b, f.name) for b in batches]) for f in dataclasses.fields(EpisodeStats))
         )

@@ -1,200 +1,67 @@
-"""``sb3-roundup compare`` and ``plot``: several algorithms x seeds on the same held-out episodes, the
-paper's Table 3 row (mean and 95% interval over seeds) and its Figs. 12-13 (team reward and success
-over training, mean line and interval band per algorithm).
+"""``sb3-roundup compare``: recipes x seeds on the same episodes of one split, the paper's Table 3 row
+(mean and 95% interval over seeds) and its Figs. 12-13 (team reward and success over training, mean
+line and interval band per recipe).
 
-Intervals over seeds are percentile bootstrap intervals of the mean (``scipy.stats.bootstrap``, 10,000
-resamples, fixed seed). rliable, which rl-zoo's ``--rliable`` plots use, computes the same stratified
-bootstrap, but its release pins ``arch < 8``, and arch 7 does not import with pandas 3.
-A built-in controller (``scripted``, ``random``) has no training seeds: its row is its success over
-the episodes, with a Wilson interval, and a dashed line in the success figure.
-
-Besides the final model's held-out success, each trained algorithm's row has its mean success
-over the training-time evaluations (the area under its Fig. 13 curve over the steps the curve
-spans): how early it learns, which the final score cannot show once every learner solves a preset.
+Recipes come from the registry (``sb3_roundup.zoo.recipes``): a plain algorithm, a variant, a
+curriculum, a 4v1 model played through a view, or a controller. On the **validation** split
+(default) each seed's run is found by its key or trained (``sb3_roundup.zoo.schedule``) and scored
+on validation episodes, the score kept in the run (``sb3_roundup.zoo.scores``). On the **test**
+split nothing is trained and each finished recipe is scored once, every seed on the test episodes
+(``sb3_roundup.zoo.testset``). A recipe's figure is its mean over seeds with a bootstrap interval,
+shown with :data:`~sb3_roundup.protocol.MIN_SEEDS` seeds or more; a controller's is its success
+over the episodes with a Wilson interval (a dashed line in the success figure). Each trained
+recipe's row also has its mean success over the training-time evaluations (the area under its Fig.
+13 curve): how early it learns, which the final score cannot show once every learner solves a preset.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
-from scipy import stats as scipy_stats
 
-from sb3_roundup.atomic import atomic_file, atomic_path
+from sb3_roundup.atomic import atomic_file
 from sb3_roundup.env.config import make_config
-from sb3_roundup.evaluation import HELDOUT_SEED, model_policy, random_policy, run_episodes
-from sb3_roundup.zoo.algos import ALGOS, VARIANTS
-from sb3_roundup.zoo.averaging import average_actor, averaged_model_path, checkpoints_from
-from sb3_roundup.zoo.callbacks import read_latest
-from sb3_roundup.zoo.curriculum import CURRICULA, Curriculum, stage_budgets
-from sb3_roundup.zoo.models import load_for_scenario, run_folders
-from sb3_roundup.zoo.train import TrainArgs, read_sessions, run_folder_for, train
-
-#: A run's held-out score, kept in its folder (:func:`heldout_score`).
-HELDOUT_RECORD = "heldout.json"
-CONTROLLERS = ("scripted", "random")
+from sb3_roundup.env.scripted import ScriptedController
+from sb3_roundup.evaluation import JointPolicy, random_policy, run_episodes
+from sb3_roundup.protocol import MIN_SEEDS, TEST_EPISODES, TEST_SEED, split_seed
+from sb3_roundup.zoo.intervals import mean_interval
+from sb3_roundup.zoo.plotting import learning_curve, plot_curves
+from sb3_roundup.zoo.recipes import Recipe, get_recipe
+from sb3_roundup.zoo.schedule import Scheduler, plan
+from sb3_roundup.zoo.scores import stored_score, validation_score
+from sb3_roundup.zoo.testset import check_same_runs, read_record, score_controller, score_recipe, split_record_path
+from sb3_roundup.zoo.train import run_folder_for
 
 
 @dataclass
-class AlgoResult:
-    """One algorithm's held-out results: one row per training seed (a single row for a controller)."""
+class RecipeResult:
+    """One recipe's results: one entry per training seed (a single one for a controller)."""
 
-    algo: str
+    recipe: Recipe
     success: list[float] = field(default_factory=list)
     team_reward: list[float] = field(default_factory=list)
     runs: list[str] = field(default_factory=list)
+    run_keys: list[str] = field(default_factory=list)
     curves: list[dict[str, np.ndarray]] = field(default_factory=list)  # per seed: timesteps, success, team_reward
-    controller_summary: dict[str, Any] | None = None  # a controller's EpisodeStats.summary()
+    interval: tuple[float, float, float] | None = None  # a controller's (Wilson) or a test record's success
+    curve_env: str | None = None  # where the curves were trained (a 4v1-view recipe: roundup-4v1)
+
+    @property
+    def name(self) -> str:
+        return self.recipe.name
 
 
-def mean_interval(values: list[float] | np.ndarray, seed: int = 0) -> tuple[float, float, float]:
-    """Mean and its 95% percentile-bootstrap interval (a single value is its own interval)."""
-    values = np.asarray(values, dtype=float)
-    mean = float(values.mean())
-    if len(values) < 2 or np.all(values == values[0]):
-        return mean, mean, mean
-    result = scipy_stats.bootstrap(
-        (values,), np.mean, n_resamples=10_000, confidence_level=0.95, method="percentile", random_state=seed
-    )
-    return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
-
-
-def finished_run(*args: Any, with_model: bool = False, **kwargs: Any) -> Path | None:
-    """The first of :func:`finished_runs` (by run number), to reuse: by default one that kept its
-    final model or its held-out record, with ``with_model`` only one whose final model is still
-    there (one a later stage starts from)."""
-    return next(finished_runs(*args, keeps="model" if with_model else "record", **kwargs), None)
-
-
-def finished_runs(
-    log_folder: Path,
-    algo: str,
-    env_id: str,
-    seed: int,
-    n_timesteps: int | None,
-    hyperparams: dict[str, Any] | None = None,
-    init_actor: Path | None = None,
-    env_kwargs: dict[str, Any] | None = None,
-    continued_from: Path | None = None,
-    keeps: str = "record",
-    checkpoints_after: int | None = None,
-) -> Iterator[Path]:
-    """The finished runs (by run number) of the same configuration: algo, env, seed, budget, the
-    same ``-params`` overrides, ``--init-actor`` and ``--env-kwargs``, by default none, and by default
-    not a ``--trained-agent`` run, or one that continued a model of the run folder ``continued_from``.
-
-    :param keeps: what a run must still hold: ``"model"`` (its final model), ``"record"`` (its final
-        model or its held-out record) or ``"nothing"`` (a finished run, whatever it kept: a stage
-        whose later stage is what a comparison reads).
-    :param checkpoints_after: only a run that also kept two checkpoints or more from this many
-        agent-steps on (one whose actor a later stage averages)."""
-    if keeps not in ("model", "record", "nothing"):
-        raise ValueError(f"keeps={keeps!r} is invalid: must be 'model', 'record' or 'nothing'")
-    for _, run in sorted(run_folders(log_folder, algo, env_id).items()):
-        args_file, record = run / env_id / "args.yml", run / HELDOUT_RECORD
-        kept = keeps == "nothing" or (run / f"{env_id}.zip").exists() or (keeps == "record" and record.exists())
-        if not kept or not args_file.exists():
-            continue
-        args = yaml.safe_load(args_file.read_text())
-        if not record.exists() and _stopped_early(run / env_id / "sessions.yml", args["n_timesteps"]):
-            continue  # a Ctrl-C also writes the model: resume it (train --resume) rather than reuse it
-        same = (
-            args["seed"] == seed
-            and (args["hyperparams"] or {}) == (hyperparams or {})
-            and (args["env_kwargs"] or {}) == (env_kwargs or {})
-            and _inside(args["trained_agent"], continued_from)
-            and _same_file(args.get("init_actor"), init_actor)
-            and (n_timesteps is None or args["n_timesteps"] == n_timesteps)
-        )
-        # The checkpoints last: it lists a folder.
-        if same and (checkpoints_after is None or len(checkpoints_from(run, checkpoints_after)) >= 2):
-            yield run
-
-
-def _stopped_early(sessions_file: Path, n_timesteps: int) -> bool:
-    """Whether ``sessions.yml`` says the run stopped before training its ``n_timesteps`` (on top of
-    the steps its model began with); a run from before the file existed counts as finished."""
-    sessions = read_sessions(sessions_file)
-    return bool(sessions) and sessions[-1]["steps_to"] < sessions[0]["steps_from"] + n_timesteps
-
-
-def _same_file(given: str | None, wanted: Path | None) -> bool:
-    if given is None or wanted is None:
-        return given is None and wanted is None
-    return Path(given).resolve() == wanted.resolve()
-
-
-def _inside(model: str | None, run: Path | None) -> bool:
-    """Whether ``model`` (a ``--trained-agent`` path) is a model of the run folder ``run`` (both ``None``: yes)."""
-    if model is None or run is None:
-        return model is None and run is None
-    return Path(model).resolve().is_relative_to(run.resolve())
-
-
-def _model_digest(model_file: Path) -> str:
-    return hashlib.sha256(model_file.read_bytes()).hexdigest()
-
-
-def record_is_current(record: dict[str, Any], record_file: Path, model_file: Path) -> bool:
-    """Whether a held-out record scores the model now in ``model_file`` (or the model is gone).
-
-    A record names its model by content (``model_sha256``), so a copied, restored or retrained model
-    is told apart whatever its file's time; a record from before it did falls back to the file times
-    (no newer model than the record)."""
-    if not model_file.exists():
-        return True
-    if "model_sha256" in record:
-        return record["model_sha256"] == _model_digest(model_file)
-    return model_file.stat().st_mtime <= record_file.stat().st_mtime
-
-
-def heldout_score(run: Path, algo: str, env_id: str, n_episodes: int) -> tuple[float, float]:
-    """Success rate and mean team reward of a run's final model on the held-out episodes.
-
-    The score is kept in ``<run>/heldout.json``, with every episode's outcome, and read from there
-    while it is for the same episodes and the same model (:func:`record_is_current`); so a
-    comparison can be redone from run folders kept without their models (``docs/results.md``)."""
-    record_file, model_file = run / HELDOUT_RECORD, run / f"{env_id}.zip"
-    if record_file.exists():
-        record = json.loads(record_file.read_text())
-        same_episodes = record["episodes"] == n_episodes and record["seed"] == HELDOUT_SEED
-        if same_episodes and record_is_current(record, record_file, model_file):
-            return record["success_rate"], record["team_reward"]
-    if not model_file.exists():
-        raise ValueError(f"{run} has neither its model {model_file.name} nor a held-out record for {n_episodes} episodes")
-    model = load_for_scenario(algo, model_file, env_id)
-    episodes = run_episodes(make_config(env_id), model_policy(model), n_episodes, seed=HELDOUT_SEED)
-    record = {
-        "episodes": n_episodes,
-        "seed": HELDOUT_SEED,
-        "model_sha256": _model_digest(model_file),
-        "success_rate": episodes.success_rate,
-        "team_reward": float(episodes.team_reward.mean()),
-        "successes": episodes.success.astype(int).tolist(),
-        "team_rewards": [round(float(r), 3) for r in episodes.team_reward],
-    }
-    with atomic_file(record_file, mode="w") as file:
-        json.dump(record, file)
-    return record["success_rate"], record["team_reward"]
-
-
-def learning_curve(run: Path) -> dict[str, np.ndarray]:
-    with np.load(run / "evaluations.npz") as data:
-        return {
-            "timesteps": data["timesteps"],
-            "success": data["successes"].mean(axis=-1),
-            "team_reward": data["team_rewards"].mean(axis=-1),
-        }
+def controller_policy(name: str, preset: str) -> JointPolicy:
+    """The built-in controller ``name`` on ``preset``."""
+    return ScriptedController(make_config(preset)) if name == "scripted" else random_policy(0)
 
 
 def compare(
-    algos: list[str],
+    names: list[str],
     env_id: str,
     seeds: int,
     n_timesteps: int | None,
@@ -202,170 +69,101 @@ def compare(
     n_episodes: int = 100,
     eval_freq: int | None = None,
     verbose: int = 1,
-) -> tuple[Path, list[AlgoResult]]:
-    """Train what is missing, evaluate every seed on the same held-out episodes, write the table and figures.
+    split: str = "validation",
+    test_episodes: int = TEST_EPISODES,
+) -> tuple[Path, list[RecipeResult]]:
+    """Score recipes on ``env_id``, write the table and figures into ``<log_folder>/compare/<env>_<N>``.
 
-    :param seeds: training seeds 0 .. seeds - 1 for each trained algorithm.
-    :param n_timesteps: training budget in agent-steps (default: each hyperparameter file's).
-    :param eval_freq: agent-steps between the training-time evaluations that make the curves
-        (default: a tenth of the budget).
-    :return: the output folder ``<log_folder>/compare/<env>_<N>`` and the results.
+    :param seeds: training seeds 0 .. seeds - 1 of each trained recipe.
+    :param n_timesteps: the budget in agent-steps on ``env_id`` (default: each hyperparameter file's).
+    :param n_episodes: validation episodes per seed (the test split plays ``test_episodes``).
+    :param eval_freq: agent-steps between the training-time evaluations of new runs (default: a tenth
+        of each stage's budget).
     """
-    unknown = sorted(set(algos) - set(ALGOS) - set(VARIANTS) - set(CURRICULA) - set(CONTROLLERS))
-    if unknown:
-        raise ValueError(
-            f"unknown algorithm(s) {unknown}; allowed: {sorted(ALGOS)}, the variants {sorted(VARIANTS)}, "
-            f"the curricula {sorted(CURRICULA)} and the controllers {list(CONTROLLERS)}"
-        )
-    if seeds < 1 or n_episodes < 1:
-        raise ValueError(f"--seeds={seeds} and -n-episodes={n_episodes} must be >= 1")
+    split_seed(split)  # an unknown split fails here, naming the allowed ones
+    if seeds < 1 or n_episodes < 1 or test_episodes < 1:
+        raise ValueError(f"--seeds={seeds} and --n-episodes={n_episodes} must be >= 1")
+    recipes = [get_recipe(name) for name in names]
+    for recipe in recipes:
+        recipe.check_preset(env_id)
     log_folder = Path(log_folder)
-    config = make_config(env_id)
+    scheduler = Scheduler(log_folder, eval_freq, verbose, allow_training=split == "validation")
     results = []
-    for name in algos:
-        result = AlgoResult(name)
-        algo, overrides = VARIANTS.get(name, (CURRICULA[name].algo if name in CURRICULA else name, {}))
-        if name in CONTROLLERS:
-            from sb3_roundup.env.scripted import ScriptedController
-
-            policy = ScriptedController(config) if name == "scripted" else random_policy(0)
-            episodes = run_episodes(config, policy, n_episodes, seed=HELDOUT_SEED)
-            result.success, result.team_reward = [episodes.success_rate], [float(episodes.team_reward.mean())]
-            result.controller_summary = episodes.summary()
-            results.append(result)
-            continue
-        for seed in range(seeds):
-            if name in CURRICULA:
-                run = _curriculum_run(CURRICULA[name], log_folder, env_id, seed, n_timesteps, eval_freq, verbose)
-            else:
-                run = _plain_run(log_folder, algo, env_id, seed, n_timesteps, overrides, eval_freq, verbose)
-            success, team_reward = heldout_score(run, algo, env_id, n_episodes)
-            result.success.append(success)
-            result.team_reward.append(team_reward)
-            result.runs.append(str(run))
-            result.curves.append(learning_curve(run))
-            if verbose:
-                print(f"{name} seed {seed}: success {success:.2f} on {n_episodes} held-out episodes")
-        results.append(result)
+    for recipe in recipes:
+        if split == "test":
+            results.append(_test(recipe, env_id, seeds, n_timesteps, log_folder, scheduler, test_episodes, verbose))
+        else:
+            results.append(_validation(recipe, env_id, seeds, n_timesteps, scheduler, n_episodes, verbose))
     out = run_folder_for(log_folder, "compare", env_id)
-    _write_table(out, env_id, results, n_episodes)
+    episodes = test_episodes if split == "test" else n_episodes
+    _write_table(out, env_id, results, split, episodes)
     _write_figures(out, env_id, results)
     return out, results
 
 
-def _plain_run(
-    log_folder: Path,
-    algo: str,
-    env_id: str,
-    seed: int,
-    n_timesteps: int | None,
-    overrides: dict[str, Any],
-    eval_freq: int | None,
-    verbose: int,
-) -> Path:
-    """The run folder of ``algo`` (with ``overrides``) for ``seed``, trained if there is none yet."""
-    run = finished_run(log_folder, algo, env_id, seed, n_timesteps, overrides)
-    if run is not None:
+def _validation(
+    recipe: Recipe, env_id: str, seeds: int, n_timesteps: int | None, scheduler: Scheduler, n_episodes: int, verbose: int
+) -> RecipeResult:
+    seed0, result = split_seed("validation"), RecipeResult(recipe)
+    if not recipe.trained:
+        stats = run_episodes(make_config(env_id), controller_policy(recipe.name, env_id), n_episodes, seed=seed0)
+        summary = stats.summary()
+        result.success, result.team_reward = [summary["success_rate"]], [summary["mean_team_reward"]]
+        result.interval = (summary["success_rate"], *summary["success_ci95"])
+        return result
+    for seed in range(seeds):
+        scored = scheduler.scored(
+            recipe, env_id, seed, n_timesteps, lambda s: stored_score(s, "validation", seed0, n_episodes) is not None
+        )
+        record = validation_score(scored, "validation", seed0, n_episodes)
+        result.success.append(record["success_rate"])
+        result.team_reward.append(record["team_reward"])
+        result.runs.append(str(scored.run))
+        result.run_keys.append(scored.run_key)
+        result.curves.append(learning_curve(scored.run))
         if verbose:
-            print(f"reusing {run}")
-        return run
-    frequency = eval_freq if eval_freq is not None else max(1, (n_timesteps or 1_000_000) // 10)
-    args = TrainArgs(
-        algo,
-        env_id,
-        n_timesteps=n_timesteps,
-        seed=seed,
-        hyperparams=dict(overrides),
-        log_folder=str(log_folder),
-        eval_freq=frequency,
-        verbose=verbose,
-    )
-    return train(args)
+            print(f"{recipe.name} seed {seed}: success {record['success_rate']:.2f} on {n_episodes} validation episodes")
+    result.curve_env = recipe.stage_env(len(recipe.stages) - 1, env_id)
+    return result
 
 
-def _curriculum_run(
-    curriculum: Curriculum,
-    log_folder: Path,
+def _test(
+    recipe: Recipe,
     env_id: str,
-    seed: int,
+    seeds: int,
     n_timesteps: int | None,
-    eval_freq: int | None,
+    log_folder: Path,
+    scheduler: Scheduler,
+    episodes: int,
     verbose: int,
-) -> Path:
-    """The last stage's run folder of ``curriculum`` for ``seed``, training whichever stage is missing."""
-    budgets = stage_budgets(curriculum, env_id, n_timesteps)
-    algo, stage_two, rehearsal = curriculum.algo, curriculum.stage_two_hyperparams(), curriculum.rehearsal or {}
-
-    def stage(env: str, steps: int, reused: Path | None, **args: Any) -> Path:
-        if reused is not None:
-            if verbose:
-                print(f"reusing {reused} ({steps:,} agent-steps on {env})")
-            return reused
-        # Stage 1 is evaluated four times; the preset's stages as asked (default: ten times).
-        frequency = max(1, steps // 4) if env != env_id else eval_freq if eval_freq is not None else max(1, steps // 10)
-        return train(TrainArgs(algo, env, steps, seed, str(log_folder), eval_freq=frequency, verbose=verbose, **args))
-
-    stage_one, first_kwargs = curriculum.stage_one_hyperparams(), curriculum.first_env_kwargs or {}
-    average_from = round(budgets[0] * curriculum.average_from) if curriculum.average_from > 0 else None
-    found = finished_run(
-        log_folder,
-        algo,
-        curriculum.first_env,
-        seed,
-        budgets[0],
-        stage_one,
-        env_kwargs=first_kwargs,
-        with_model=True,
-        checkpoints_after=average_from,
-    )
-    if found is None:
-        recorded = _recorded_last_stage(curriculum, log_folder, env_id, seed, budgets, average_from)
-        if recorded is not None:
-            if verbose:
-                print(f"reusing {recorded} (held-out record; its stage 1 kept no model)")
-            return recorded
-    # With averaging, stage 1 keeps 16 checkpoints (every 100k agent-steps of roundup-4v1's 1.6M).
-    saves = {"save_freq": max(1, budgets[0] // 16)} if average_from is not None else {}
-    first = stage(curriculum.first_env, budgets[0], found, hyperparams=stage_one, env_kwargs=dict(first_kwargs), **saves)
-    init_actor = first / f"{curriculum.first_env}.zip"
-    if average_from is not None:
-        init_actor = average_actor(first, algo, curriculum.first_env, average_from)
-    found = finished_run(log_folder, algo, env_id, seed, budgets[1], stage_two, init_actor, rehearsal)
-    second = stage(env_id, budgets[1], found, hyperparams=stage_two, init_actor=str(init_actor), env_kwargs=dict(rehearsal))
-    if curriculum.rehearsal is None:
-        return second
-    found = finished_run(log_folder, algo, env_id, seed, budgets[2], continued_from=second)
-    if found is not None:
-        return stage(env_id, budgets[2], found)
-    latest = read_latest(second / "checkpoints")
-    if latest is None:
-        raise ValueError(f"{second} has no checkpoint (checkpoints/latest.yml) for its last stage to continue")
-    return stage(env_id, budgets[2], None, trained_agent=str(second / "checkpoints" / latest["model"]))
-
-
-def _recorded_last_stage(
-    curriculum: Curriculum, log_folder: Path, env_id: str, seed: int, budgets: list[int], average_from: int | None
-) -> Path | None:
-    """The last stage of ``curriculum`` for ``seed``, from a stage 1 whose model and checkpoints are
-    gone (``results/`` keeps run folders without them): a comparison is then redone from the last
-    stage's held-out record, which names the actor it started from, rather than trained again."""
-    algo, first_env = curriculum.algo, curriculum.first_env
-    stage_one, first_kwargs = curriculum.stage_one_hyperparams(), curriculum.first_env_kwargs or {}
-    for first in finished_runs(
-        log_folder, algo, first_env, seed, budgets[0], stage_one, env_kwargs=first_kwargs, keeps="nothing"
-    ):
-        init_actor = (
-            first / f"{first_env}.zip" if average_from is None else averaged_model_path(first, first_env, average_from)
-        )
-        second = finished_run(
-            log_folder, algo, env_id, seed, budgets[1], curriculum.stage_two_hyperparams(), init_actor, curriculum.rehearsal
-        )
-        if second is not None and curriculum.rehearsal is None:
-            return second
-        third = None if second is None else finished_run(log_folder, algo, env_id, seed, budgets[2], continued_from=second)
-        if third is not None:
-            return third
-    return None
+) -> RecipeResult:
+    path, result = split_record_path(log_folder, env_id, recipe.name), RecipeResult(recipe)
+    record = read_record(path)
+    if not recipe.trained:
+        if record is None:
+            record = score_controller(path, recipe.name, env_id, controller_policy(recipe.name, env_id), episodes)
+        result.success, result.team_reward = [record["success"][0]], [record["team_reward"][0]]
+        result.interval = tuple(record["success"])
+        return result
+    if record is not None:
+        keys = {seed: plan(recipe, env_id, seed, n_timesteps)[-1].key for seed in range(seeds)}
+        models = {int(e["seed"]): Path(e["run"]) / e["model"] for e in record["seeds"] if int(e["seed"]) in keys}
+        check_same_runs(path, record, keys, models)
+        if verbose:
+            print(f"{recipe.name}: the test record {path} (scored at {record['commit']}, {record['date']}), read back")
+    else:
+        scored = {seed: scheduler.scored(recipe, env_id, seed, n_timesteps, lambda s: False) for seed in range(seeds)}
+        record = score_recipe(path, recipe.name, env_id, scored, episodes, verbose)
+    for entry in record["seeds"]:
+        result.success.append(entry["success_rate"])
+        result.team_reward.append(entry["team_reward"])
+        result.runs.append(entry["run"])
+        result.run_keys.append(entry["run_key"])
+        if (Path(entry["run"]) / "evaluations.npz").exists():
+            result.curves.append(learning_curve(Path(entry["run"])))
+    result.interval = tuple(record["success"]) if record["interval"] else None
+    result.curve_env = recipe.stage_env(len(recipe.stages) - 1, env_id)
+    return result
 
 
 def success_over_training(curve: dict[str, np.ndarray]) -> float:
@@ -378,48 +176,73 @@ def success_over_training(curve: dict[str, np.ndarray]) -> float:
     return float(area / (steps[-1] - steps[0]))
 
 
-def table_rows(results: list[AlgoResult]) -> list[dict[str, Any]]:
+def _seeds_interval(values: list[float]) -> tuple[float, float | None, float | None]:
+    """Mean over seeds with its interval, or no interval with fewer than MIN_SEEDS seeds."""
+    if len(values) < MIN_SEEDS:
+        return float(np.mean(values)), None, None
+    return mean_interval(values)
+
+
+def table_rows(results: list[RecipeResult]) -> list[dict[str, Any]]:
     rows = []
     for r in results:
-        row: dict[str, Any] = {"algo": r.algo, "seeds": len(r.success)}
-        if r.controller_summary is not None:
-            row["success"] = (r.success[0], *r.controller_summary["success_ci95"])
+        row: dict[str, Any] = {"algo": r.name, "description": r.recipe.description, "seeds": len(r.success)}
+        if not r.recipe.trained:
+            row["success"] = r.interval
             row["team_reward"] = (r.team_reward[0], r.team_reward[0], r.team_reward[0])
             row["success_over_training"] = None
         else:
-            row["success"], row["team_reward"] = mean_interval(r.success), mean_interval(r.team_reward)
-            row["success_over_training"] = mean_interval([success_over_training(c) for c in r.curves])
-        rows.append(row | {"per_seed": r.success})
+            row["success"], row["team_reward"] = _seeds_interval(r.success), _seeds_interval(r.team_reward)
+            over = [success_over_training(c) for c in r.curves]
+            row["success_over_training"] = _seeds_interval(over) if over else None
+            row["trained_on"] = r.curve_env
+        rows.append(row | {"per_seed": r.success, "run_keys": r.run_keys})
     return rows
 
 
-def _write_table(out: Path, env_id: str, results: list[AlgoResult], n_episodes: int) -> None:
+def _shown(interval: tuple | None, digits: int, seeds: int) -> str:
+    if interval is None:
+        return ""
+    mean, low, high = interval
+    if low == high == mean:  # a controller's team reward: one number
+        return f"{mean:.{digits}f}"
+    if low is None:
+        return f"{mean:.{digits}f} ({seeds} seed{'s' * (seeds != 1)}, no interval)"
+    return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+def _write_table(out: Path, env_id: str, results: list[RecipeResult], split: str, n_episodes: int) -> None:
     rows = table_rows(results)
+    seed0 = TEST_SEED if split == "test" else split_seed(split)
     lines = [
-        f"Held-out evaluation on {env_id}: {n_episodes} episodes per seed (episode k seeded with {HELDOUT_SEED} + k); "
-        "mean over training seeds with its 95% bootstrap interval (controllers: over episodes, Wilson interval). "
-        "Success over training: each seed's mean success over its training-time evaluations (the area under "
-        "Fig. 13's curve over the steps it spans).",
+        f"{split.capitalize()} split on {env_id}: {n_episodes} episodes per seed (episode k seeded with {seed0} + k); "
+        f"mean over training seeds with its 95% bootstrap interval (shown with {MIN_SEEDS} seeds or more; "
+        "controllers: over episodes, Wilson interval). Success over training: each seed's mean success over its "
+        "training-time evaluations (the area under Fig. 13's curve), on the env it trained on.",
         "",
-        "| algorithm | seeds | success [95% CI] | team reward [95% CI] | success over training [95% CI] | success per seed |",
-        "|---|---:|---:|---:|---:|---|",
+        "| recipe | what it is | seeds | success [95% CI] | team reward [95% CI] | success over training [95% CI] "
+        "| success per seed |",
+        "|---|---|---:|---:|---:|---:|---|",
     ]
     for row in rows:
-        s, t, a = row["success"], row["team_reward"], row["success_over_training"]
         per_seed = " / ".join(f"{v:.2f}" for v in row["per_seed"])
-        success, reward = f"{s[0]:.2f} [{s[1]:.2f}, {s[2]:.2f}]", f"{t[0]:.1f} [{t[1]:.1f}, {t[2]:.1f}]"
-        over_training = "" if a is None else f"{a[0]:.2f} [{a[1]:.2f}, {a[2]:.2f}]"
-        lines.append(f"| {row['algo']} | {row['seeds']} | {success} | {reward} | {over_training} | {per_seed} |")
+        seeds = row["seeds"]
+        success, reward = _shown(row["success"], 2, seeds), _shown(row["team_reward"], 1, seeds)
+        over = _shown(row["success_over_training"], 2, seeds)
+        if over and row.get("trained_on") not in (None, env_id):
+            over += f" (on {row['trained_on']})"
+        lines.append(f"| {row['algo']} | {row['description']} | {seeds} | {success} | {reward} | {over} | {per_seed} |")
     with atomic_file(out / "table.md", mode="w") as file:
         file.write("\n".join(lines) + "\n")
     with atomic_file(out / "results.json", mode="w") as file:
         json.dump(
             {
                 "env": env_id,
+                "split": split,
+                "seed": seed0,
                 "episodes": n_episodes,
-                "heldout_seed": HELDOUT_SEED,
                 "rows": rows,
-                "runs": {r.algo: r.runs for r in results},
+                "runs": {r.name: r.runs for r in results},
             },
             file,
             indent=2,
@@ -427,54 +250,15 @@ def _write_table(out: Path, env_id: str, results: list[AlgoResult], n_episodes: 
     print("\n".join(lines))
 
 
-def _band(curves: list[dict[str, np.ndarray]], key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Mean and 95% interval over seeds at the evaluation steps every seed shares."""
-    common = curves[0]["timesteps"]
-    for c in curves[1:]:
-        common = np.intersect1d(common, c["timesteps"])
-    values = np.stack([c[key][np.searchsorted(c["timesteps"], common)] for c in curves])  # (seeds, points)
-    bands = np.array([mean_interval(values[:, j]) for j in range(len(common))]).reshape(-1, 3)
-    return common, bands[:, 0], bands[:, 1], bands[:, 2]
-
-
-def plot_curves(
-    path: Path,
-    series: dict[str, list[dict[str, np.ndarray]]],
-    key: str,
-    ylabel: str,
-    title: str,
-    lines: dict[str, float] | None = None,
-) -> Path:
-    """One mean line and interval band per entry of ``series`` (label -> per-seed curves), as a PNG."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(6.4, 4.2), dpi=120)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    for label, curves in series.items():
-        steps, mean, low, high = _band(curves, key)
-        ax.plot(steps, mean, marker="o", markersize=3, label=f"{label} ({len(curves)} seed{'s' * (len(curves) > 1)})")
-        ax.fill_between(steps, low, high, alpha=0.2)
-    for label, value in (lines or {}).items():
-        ax.axhline(value, linestyle="--", color="grey", linewidth=1)
-        ax.annotate(label, (0.01, value), xycoords=("axes fraction", "data"), fontsize=8, va="bottom", color="grey")
-    ax.set_xlabel("agent-steps")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png")
-    return path
-
-
-def _write_figures(out: Path, env_id: str, results: list[AlgoResult]) -> None:
-    trained = {r.algo: r.curves for r in results if r.curves}
+def _write_figures(out: Path, env_id: str, results: list[RecipeResult]) -> None:
+    trained = {
+        (r.name if r.curve_env in (None, env_id) else f"{r.name} (trained on {r.curve_env})"): r.curves
+        for r in results
+        if r.curves
+    }
     if not trained:
         return
-    controllers = {r.algo: r.success[0] for r in results if r.algo in CONTROLLERS}
+    controllers = {r.name: r.success[0] for r in results if not r.recipe.trained}
     plot_curves(
         out / "fig12_team_reward.png",
         trained,
@@ -491,23 +275,3 @@ def _write_figures(out: Path, env_id: str, results: list[AlgoResult]) -> None:
         lines=controllers,
     )
     print(f"wrote {out / 'table.md'}, {out / 'fig12_team_reward.png'}, {out / 'fig13_success.png'}")
-
-
-def plot_paths(out: str | Path) -> tuple[Path, Path]:
-    """The two files ``plot`` writes for ``out``: ``<stem>_success.png`` and ``<stem>_team_reward.png``."""
-    out = Path(out)
-    return out.with_name(f"{out.stem}_success{out.suffix}"), out.with_name(f"{out.stem}_team_reward{out.suffix}")
-
-
-def plot_runs(runs: list[str | Path], out: str | Path) -> tuple[Path, Path]:
-    """Learning curves of any runs (success and team reward over training), one line per run."""
-    folders = [Path(r) for r in runs]
-    for run in folders:
-        if not (run / "evaluations.npz").exists():
-            raise ValueError(f"{run} has no evaluations.npz: not a run folder, or no evaluation yet")
-    unique_names = len({r.name for r in folders}) == len(folders)
-    series = {(run.name if unique_names else str(run)): [learning_curve(run)] for run in folders}
-    success, reward = plot_paths(out)
-    plot_curves(success, series, "success", "success rate", "success over training")
-    plot_curves(reward, series, "team_reward", "team reward", "team reward over training")
-    return success, reward

@@ -12,10 +12,13 @@ block is laid over::
       noise_std: 0.1
       policy_kwargs: "dict(net_arch=[256, 256])"
       env_kwargs: {max_steps: 200}   # RoundupConfig overrides
+      view: as-4v1                   # train through an observation view (sb3_roundup.env.views)
 
 The zoo's own keys (:data:`ZOO_KEYS`) say how to build and run the experiment; every other key is a
-keyword argument of the algorithm and is checked against what that algorithm accepts. String values
-of ``policy_kwargs`` are evaluated in a namespace holding only ``dict``, ``nn`` and ``th``.
+keyword argument of the algorithm and is checked against what that algorithm accepts. ``policy_kwargs``
+is a mapping, or (rl-zoo's way) a ``dict(...)`` string evaluated in a namespace holding only ``dict``,
+``nn`` and ``th``. ``view`` names a view of :data:`~sb3_roundup.env.views.VIEWS` or gives its fields:
+the run's policy then sees every observation through it (``ViewedVecEnv``).
 """
 
 from __future__ import annotations
@@ -33,10 +36,12 @@ from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckA
 from torch import nn
 
 from sb3_roundup.env.config import SCENARIOS, make_config
+from sb3_roundup.env.views import ReductionView, parse_view
 from sb3_roundup.zoo.algos import OFF_POLICY, check_arguments
+from sb3_roundup.zoo.paths import zoo_data
 
 #: Keys of a hyperparameter block that the zoo consumes itself rather than passing to the algorithm.
-ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "noise_type", "noise_std")
+ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "noise_type", "noise_std", "view")
 #: Noise types of the ``noise_type`` key.
 NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 #: Argument values that may be written as schedules (``lin_<start>``).
@@ -61,13 +66,12 @@ class Experiment:
     n_envs: int = 8
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
+    view: ReductionView | None = None
 
 
 def hyperparams_path(algo: str, folder: str | Path | None = None) -> Path:
     """``<folder>/<algo>.yml``; by default the files shipped with the package."""
     if folder is None:
-        from sb3_roundup.zoo.shipped import zoo_data
-
         folder = zoo_data() / "hyperparams"
     return Path(folder) / f"{algo}.yml"
 
@@ -135,7 +139,8 @@ def _schedule(key: str, value: Any) -> Any:
     return value
 
 
-def _policy_kwargs(value: Any) -> dict[str, Any]:
+def policy_kwargs_value(value: Any) -> dict[str, Any]:
+    """A block's ``policy_kwargs`` as a dict: a mapping as it is, a ``dict(...)`` string evaluated."""
     if isinstance(value, str):
         try:
             value = eval(value, _EVAL_NAMESPACE)  # noqa: S307 - the user's own file, a namespace without builtins
@@ -143,7 +148,7 @@ def _policy_kwargs(value: Any) -> dict[str, Any]:
             raise ValueError(f"hyperparameter policy_kwargs={value!r} cannot be evaluated: {err}") from None
     if not isinstance(value, dict):
         raise ValueError(f"hyperparameter policy_kwargs must be a dict or a 'dict(...)' string, got {value!r}")
-    return value
+    return dict(value)
 
 
 def build_experiment(
@@ -167,11 +172,14 @@ def build_experiment(
     experiment.policy = str(block.get("policy", "MlpPolicy"))
     experiment.n_envs = _positive_int("n_envs", block.get("n_envs", 8))
     experiment.env_kwargs = dict(block.get("env_kwargs") or {})
-    make_config(env_id, **experiment.env_kwargs)  # bad RoundupConfig fields fail here, with their names
+    config = make_config(env_id, **experiment.env_kwargs)  # bad RoundupConfig fields fail here, with their names
+    experiment.view = block_view(block.get("view"))
+    if experiment.view is not None:
+        experiment.view.bind(config)  # a view that cannot show this preset fails here
 
     kwargs = {k: _schedule(k, v) if k in SCHEDULE_KEYS else v for k, v in block.items() if k not in ZOO_KEYS}
     if "policy_kwargs" in kwargs:
-        kwargs["policy_kwargs"] = _policy_kwargs(kwargs["policy_kwargs"])
+        kwargs["policy_kwargs"] = policy_kwargs_value(kwargs["policy_kwargs"])
     if "train_freq" in kwargs and isinstance(kwargs["train_freq"], list):
         kwargs["train_freq"] = tuple(kwargs["train_freq"])
     noise = _action_noise(algo, block.get("noise_type"), block.get("noise_std"))
@@ -180,6 +188,14 @@ def build_experiment(
     check_arguments(algo, kwargs)
     experiment.algo_kwargs = kwargs
     return experiment
+
+
+def block_view(value: Any) -> ReductionView | None:
+    """The ``view`` key of a block as a view (``None``: none), a bad one a ``ValueError`` naming the key."""
+    try:
+        return parse_view(value)
+    except (ValueError, TypeError) as err:
+        raise ValueError(f"hyperparameter view={value!r} is invalid: {err}") from None
 
 
 def _positive_int(key: str, value: Any) -> int:

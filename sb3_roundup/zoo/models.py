@@ -1,4 +1,5 @@
-"""Finding a trained model (shipped, or in a run folder) and loading it for a scenario, with clear errors."""
+"""Finding a trained model (shipped, or in a run folder) and loading it for a scenario, possibly through an
+observation view (``sb3_roundup.env.views``), with clear errors."""
 
 from __future__ import annotations
 
@@ -8,20 +9,13 @@ from typing import Any
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_roundup.env.config import make_config
+from sb3_roundup.env.config import RoundupConfig, make_config
 from sb3_roundup.env.observation import ObservationLayout
+from sb3_roundup.env.views import ReductionView, parse_view
+from sb3_roundup.evaluation import JointPolicy, model_policy, viewed_policy
 from sb3_roundup.zoo.algos import algo_class
-from sb3_roundup.zoo.shipped import shipped_model_path
-
-
-def run_folders(log_folder: str | Path, algo: str, env_id: str) -> dict[int, Path]:
-    """The numbered runs ``<log_folder>/<algo>/<env>_<N>`` by N."""
-    runs = {}
-    for path in (Path(log_folder) / algo).glob(f"{env_id}_*"):
-        suffix = path.name[len(env_id) + 1 :]
-        if suffix.isdigit() and path.is_dir():
-            runs[int(suffix)] = path
-    return runs
+from sb3_roundup.zoo.paths import shipped_model_path
+from sb3_roundup.zoo.runs import run_folders
 
 
 def find_model(
@@ -83,21 +77,39 @@ def load_saved(
     raise ValueError(f"{what} {path} cannot be loaded as {cls.__name__}: {type(failure).__name__}: {failure}") from None
 
 
-def load_for_scenario(algo: str, path: str | Path, env_id: str, env_kwargs: dict[str, Any] | None = None) -> BaseAlgorithm:
-    """Load ``path`` as ``algo`` and check it fits ``env_id``'s observations.
+def load_for_scenario(
+    algo: str,
+    path: str | Path,
+    env_id: str,
+    env_kwargs: dict[str, Any] | None = None,
+    view: str | dict[str, Any] | ReductionView | None = None,
+) -> BaseAlgorithm:
+    """Load ``path`` as ``algo`` and check it fits ``env_id``'s observations, or with ``view`` the
+    observations that view shows of ``env_id`` (a roundup-4v1 model playing roundup-6v2 through ``as-4v1``).
 
-    :raises ValueError: for a missing or unreadable file, or a model trained on another scenario or
-        observation layout (naming both).
+    :raises ValueError: for a missing or unreadable file, a view that cannot show the preset, or a model
+        trained on another scenario or observation layout (naming both).
     """
     path = Path(path)
     model = load_saved(algo_class(algo), path, "model")
     cfg = make_config(env_id, **(env_kwargs or {}))
-    layout = ObservationLayout.build(cfg.n_uavs, cfg.n_targets, cfg.n_obstacles)
+    shown = parse_view(view)
+    layout = ObservationLayout.build(cfg.n_uavs, cfg.n_targets, cfg.n_obstacles) if shown is None else shown.bind(cfg).layout
+    seen = env_id if shown is None else f"{env_id} through the view {shown.describe()}"
     trained = getattr(model, "obs_layout", None)
     if trained is not None and trained != layout:
-        raise ValueError(f"{path} was trained with observation layout {trained}; {env_id} has {layout}")
+        raise ValueError(f"{path} was trained with observation layout {trained}; {seen} has {layout}")
     if model.observation_space.shape != (layout.size,):
         raise ValueError(
-            f"{path} was trained on observations of shape {model.observation_space.shape}; {env_id} has ({layout.size},)"
+            f"{path} was trained on observations of shape {model.observation_space.shape}; {seen} has ({layout.size},)"
         )
     return model
+
+
+def play_policy(
+    model: BaseAlgorithm, config: RoundupConfig, view: str | dict[str, Any] | ReductionView | None = None
+) -> JointPolicy:
+    """``model`` as a joint policy on ``config``'s arenas: each UAV acts on its own observation, shown
+    through ``view`` first when one is given."""
+    shown = parse_view(view)
+    return viewed_policy(model_policy(model), None if shown is None else shown.bind(config))

@@ -6,12 +6,14 @@ touched) holds::
     <env>.zip                 the final model (also written on Ctrl-C)
     best_model.zip, best.yml  the model with the best evaluation success rate so far, and its score
     evaluations.npz           every evaluation: timesteps, per-episode successes, team rewards, lengths
-    <k>.monitor.csv           SB3's monitor log, one file per session (a resumed run adds one)
-    <k>.progress.csv          SB3's logged metrics (train/..., rollout/..., eval/...), one file per session
+    <k>.monitor.csv.gz        SB3's monitor log, one file per session (a resumed run adds one)
+    <k>.progress.csv.gz       SB3's logged metrics (train/..., rollout/..., eval/...), one file per session
+                              (both written as .csv while the session runs, and gzipped when it ends)
     checkpoints/              rl_model_<steps>_steps.zip every --save-freq, the newest replay buffer,
                               latest.yml (and rl_model_<steps>_steps_interrupted.zip where a session stopped)
     <env>/config.yml          the hyperparameters as read (rl-zoo's name)
     <env>/args.yml            the arguments of the run, which ``--resume`` reads back
+    <env>/key.yml             the run's key and the configuration it hashes (``sb3_roundup.zoo.runs``)
     <env>/sessions.yml        per session (start, each resume): steps trained, wall time, machine
     command.txt               the command line that started the run (and each resume)
 
@@ -23,6 +25,7 @@ and checkpoints carry on, so the learning curve has no seam.
 from __future__ import annotations
 
 import dataclasses
+import gzip
 import os
 import platform
 import shlex
@@ -31,6 +34,7 @@ import signal
 import sys
 import threading
 import time
+import uuid as uuid_module
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -45,10 +49,12 @@ from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
 from sb3_roundup.atomic import atomic_file
 from sb3_roundup.env.vec_env import make_vec_env
+from sb3_roundup.env.views import ViewedVecEnv
 from sb3_roundup.zoo.algos import algo_class
 from sb3_roundup.zoo.callbacks import ResumableCheckpoint, RoundupEvalCallback, read_latest, save_model
 from sb3_roundup.zoo.hyperparams import Experiment, build_experiment
-from sb3_roundup.zoo.models import load_saved, run_folders
+from sb3_roundup.zoo.models import load_saved
+from sb3_roundup.zoo.runs import read_sessions, resolved_config, run_folders, run_start, start_reference, write_key
 from sb3_roundup.zoo.training_log import TrainingLogCallback
 from sb3_roundup.zoo.transfer import transfer_actor
 
@@ -99,8 +105,6 @@ def run_folder_for(log_folder: str | Path, algo: str, env_id: str, uuid: bool = 
     parent = Path(log_folder) / algo
     parent.mkdir(parents=True, exist_ok=True)
     if uuid:
-        import uuid as uuid_module
-
         folder = parent / f"{env_id}_{uuid_module.uuid4().hex[:12]}"
         folder.mkdir()
         return folder
@@ -115,9 +119,11 @@ def run_folder_for(log_folder: str | Path, algo: str, env_id: str, uuid: bool = 
 
 
 def make_training_env(experiment: Experiment, seed: int, monitor_file: Path) -> VecEnv:
-    """The vectorised view (``n_envs`` arenas, arena k seeded with seed + k) with a monitor log."""
+    """The vectorised env (``n_envs`` arenas, arena k seeded with seed + k) with a monitor log, its
+    observations shown through the block's ``view`` if it has one."""
     env = make_vec_env(experiment.env_id, n_envs=experiment.n_envs, seed=seed, **experiment.env_kwargs)
-    return VecMonitor(env, filename=str(monitor_file), info_keywords=("is_success",))
+    env = VecMonitor(env, filename=str(monitor_file), info_keywords=("is_success",))
+    return env if experiment.view is None else ViewedVecEnv(env, experiment.view)
 
 
 def _write_yaml(path: Path, data: Any) -> None:
@@ -134,7 +140,25 @@ def _append_command(folder: Path) -> None:
 
 def _next_session(folder: Path) -> int:
     """k of this session's ``<k>.monitor.csv`` and ``<k>.progress.csv``: 0 for a new run, then 1, 2, ..."""
-    return len(list(folder.glob("*.monitor.csv")))
+    return len(list(folder.glob("*.monitor.csv"))) + len(list(folder.glob("*.monitor.csv.gz")))
+
+
+def compress_logs(folder: Path) -> None:
+    """Gzip the run's ended sessions' ``<k>.monitor.csv`` and ``<k>.progress.csv`` (each ``.csv.gz``
+    written atomically before the ``.csv`` goes): the logs are a run's largest text by far."""
+    for path in [*folder.glob("*.monitor.csv"), *folder.glob("*.progress.csv")]:
+        with atomic_file(path.with_name(path.name + ".gz")) as file:
+            file.write(gzip.compress(path.read_bytes(), mtime=0))
+        path.unlink()
+
+
+def run_key_config(args: TrainArgs, experiment: Experiment) -> dict[str, Any]:
+    """The resolved configuration of a run started with ``args`` (its key's, ``sb3_roundup.zoo.runs``)."""
+    log_folder = Path(args.log_folder)
+    start = start_reference("init_actor", args.init_actor, args.log_folder, log_folder) or start_reference(
+        "trained_agent", args.trained_agent, args.log_folder, log_folder
+    )
+    return resolved_config(args.algo, args.env, args.seed, experiment.n_timesteps, experiment.hyperparams, start)
 
 
 def train(args: TrainArgs) -> Path:
@@ -142,9 +166,11 @@ def train(args: TrainArgs) -> Path:
     experiment = build_experiment(args.algo, args.env, args.hyperparams, args.env_kwargs, args.hyperparams_folder)
     if args.n_timesteps is not None:
         experiment.n_timesteps = args.n_timesteps
+    key_config = run_key_config(args, experiment)  # (before the folder: a missing --init-actor fails first)
     folder = run_folder_for(args.log_folder, args.algo, args.env, args.uuid)
     _write_yaml(folder / args.env / "config.yml", experiment.hyperparams)
     _write_yaml(folder / args.env / "args.yml", {**dataclasses.asdict(args), "n_timesteps": experiment.n_timesteps})
+    write_key(folder, args.env, key_config)
     _append_command(folder)
     th.set_num_threads(args.torch_threads)
     session = _next_session(folder)
@@ -258,18 +284,6 @@ def resume(run_folder: str | Path, algo: str | None = None, env_id: str | None =
     return folder
 
 
-def read_sessions(sessions_file: Path) -> list[dict[str, Any]]:
-    """The entries of a run's ``sessions.yml`` (none for a run from before the file existed)."""
-    return (yaml.safe_load(sessions_file.read_text()) if sessions_file.exists() else None) or []
-
-
-def run_start(sessions_file: Path) -> int:
-    """The agent-steps a run's model had when the run began (``sessions.yml``'s first session): 0, or
-    the steps of the model a ``--trained-agent`` run continued."""
-    sessions = read_sessions(sessions_file)
-    return int(sessions[0]["steps_from"]) if sessions else 0
-
-
 def load_model(cls: type[BaseAlgorithm], path: str | Path, env: VecEnv, device: str, **overrides: Any) -> BaseAlgorithm:
     """``cls.load`` (with ``overrides`` laid over the saved hyperparameters) with a clear error for a
     missing or unreadable checkpoint."""
@@ -342,7 +356,14 @@ def _learn(
     resumed_at: int | None = None,
 ) -> None:
     evaluation = RoundupEvalCallback(
-        args.env, experiment.env_kwargs, folder, args.eval_freq, args.eval_episodes, args.n_eval_envs, verbose=args.verbose
+        args.env,
+        experiment.env_kwargs,
+        folder,
+        args.eval_freq,
+        args.eval_episodes,
+        args.n_eval_envs,
+        verbose=args.verbose,
+        view=experiment.view,
     )
     if resumed_at is not None:
         evaluation.evaluations.truncate(resumed_at)
@@ -351,11 +372,12 @@ def _learn(
     checkpoint = ResumableCheckpoint(
         folder / "checkpoints", args.save_freq, args.save_replay_buffer, verbose=args.verbose, on_save=record.write
     )
+    training_log = TrainingLogCallback(folder / f"{session}.progress.csv")
     try:
         with sigterm_as_interrupt():  # (with nothing to train, learn still sets the callbacks up)
             model.learn(
                 max(remaining, 0),
-                callback=CallbackList([evaluation, checkpoint, TrainingLogCallback(folder / f"{session}.progress.csv")]),
+                callback=CallbackList([evaluation, checkpoint, training_log]),
                 reset_num_timesteps=reset,
                 progress_bar=args.progress,
                 tb_log_name=f"{args.algo}_{args.env}",
@@ -364,10 +386,21 @@ def _learn(
         print(f"\ninterrupted at {model.num_timesteps:,} agent-steps: saving the model and a checkpoint", flush=True)
         save_model(model, folder / f"{args.env}.zip")
         checkpoint.save(interrupted=True)
+        training_log.close()  # (SB3 ends the callbacks only when learn returns)
+        _close_session(model, folder)
         return
     checkpoint.save()
     if not evaluation.evaluations.rows or evaluation.evaluations.rows[-1][0] < model.num_timesteps:
         evaluation.evaluate()  # the final model always has an evaluation
     save_model(model, folder / f"{args.env}.zip")
+    _close_session(model, folder)
     seconds = time.perf_counter() - record.start
     print(f"done: {model.num_timesteps:,} agent-steps in {seconds:.0f} s; saved {folder / args.env}.zip")
+
+
+def _close_session(model: BaseAlgorithm, folder: Path) -> None:
+    """End the session's logs: close the monitor's file (SB3 closes it only with the env) and gzip them."""
+    env = model.get_env()
+    if env is not None:
+        env.close()
+    compress_logs(folder)

@@ -1,12 +1,15 @@
 """The training log of a run: SB3's logged metrics (``train/td_loss``, ``train/latent_spread``, ...)
 written to ``<k>.progress.csv`` in the run folder, one file per session as the monitor logs are, so
-a resumed run adds a file and never rewrites an earlier one; and a plot of chosen metrics over
+a resumed run adds a file and never rewrites an earlier one (an ended session's file is gzipped to
+``<k>.progress.csv.gz``; both are read); and a plot of chosen metrics over
 training, one panel per metric and one line per run (``sb3-roundup plot --metrics``).
 """
 
 from __future__ import annotations
 
 import csv
+import gzip
+import io
 import math
 from pathlib import Path
 
@@ -37,6 +40,10 @@ class TrainingLogCallback(BaseCallback):
         return True
 
     def _on_training_end(self) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Flush and close the session's file and leave the logger (again: a no-op)."""
         if self._output is not None:
             self.model.logger.output_formats.remove(self._output)
             self._output.close()
@@ -44,19 +51,24 @@ class TrainingLogCallback(BaseCallback):
 
 
 def session_index(path: Path) -> int:
-    """k of ``<k>.progress.csv``."""
+    """k of ``<k>.progress.csv`` (or ``.csv.gz``)."""
     return int(path.name.split(".", 1)[0])
+
+
+def read_csv_text(path: Path) -> str:
+    """A log's text, from ``.csv`` or gzipped ``.csv.gz``."""
+    data = path.read_bytes()
+    return (gzip.decompress(data) if path.suffix == ".gz" else data).decode()
 
 
 def read_training_log(run: str | Path) -> dict[str, np.ndarray]:
     """Every session's logged metrics of a run, in order, as columns (NaN where a row lacks a key)."""
-    files = sorted(Path(run).glob("*.progress.csv"), key=session_index)
+    files = sorted([*Path(run).glob("*.progress.csv"), *Path(run).glob("*.progress.csv.gz")], key=session_index)
     if not files:
         raise ValueError(f"{run} has no <k>.progress.csv: not a run folder, or trained before runs kept a training log")
     rows: list[dict[str, str]] = []
     for path in files:
-        with path.open(newline="") as file:
-            rows += list(csv.DictReader(file))
+        rows += list(csv.DictReader(io.StringIO(read_csv_text(path), newline="")))
     keys = sorted({key for row in rows for key in row})
 
     def number(text: str | None) -> float:

@@ -5,8 +5,8 @@ GCMSA's actor encodes each entity token with a shared encoder per type and atten
 obstacles a preset has: an actor trained on roundup-4v1 can act on roundup-6v2 as it is. The
 critic reads each agent's whole flat observation and starts fresh; the ``critic_warmup``
 hyperparameter then keeps the transferred actor still until the critic has learned something.
-MADDPG's actor reads the flat observation, so it transfers only between presets of the same
-layout.
+MADDPG's and SB3's actors read the flat observation, so they transfer only between presets of the
+same layout (or through an observation view, ``sb3_roundup.env.views``, that shows one as the other).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from sb3_roundup.zoo.models import load_saved
 
 #: Policy arguments that change what an actor computes without changing its weights' shapes (the
 #: shapes themselves are compared weight by weight): the source's and the new model's must agree.
-ACTOR_SEMANTICS = ("n_heads", "cognition_on_path", "cognition_sampling")
+ACTOR_SEMANTICS = ("n_heads",)
 
 
 def transfer_actor(model: CentralisedOffPolicyAlgorithm, source_path: str | Path) -> int:

@@ -16,12 +16,8 @@ default:
   beta: 0.8
   policy_kwargs: "dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8)"
 roundup-3v1:
-  # Found by the Optuna study results/tuning/gcmsa/optuna/gcmsa_roundup-3v1 (8 trials of 300,000
-  # agent-steps, tuning n_envs, learning_rate, batch_size, gamma, noise_std; the paper's alpha,
-  # lambda, beta kept): trial 5, success 0.96 over 50 held-out episodes at 300k (the next best 0.90
-  # and 0.74; the first recipe's 1e-3 / 256 / 0.95 reached 0.66 at 300k in its 1.2M run). TD3's
-  # best setting, enqueued as trial 8, scored 0.98, one episode more: kept at trial 5, which is
-  # also MADDPG's best, so that both train with identical hyperparameters (docs/results.md).
+  # Tuned (the Optuna study results/tuning/gcmsa/optuna/gcmsa_roundup-3v1; the paper's alpha, lambda,
+  # beta kept); the same block as MADDPG's: see docs/results.md, Tuning.
   n_timesteps: !!float 1.2e6
   learning_rate: !!float 1.955e-3
   batch_size: 512
@@ -43,12 +39,8 @@ roundup-4v1:
   noise_std: 0.187
 roundup-6v2:
   n_timesteps: !!float 2.4e6
-  # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
-  # From scratch this block learns nothing here in the budget. The shipped model is the curriculum
-  # gcmsa-zero-shot-averaged-late instead (`sb3-roundup compare gcmsa-zero-shot-averaged-late --env roundup-6v2`):
-  # the budget's 2000 episodes on roundup-4v1, the mean of that run's actors over its last quarter
-  # shown this preset as a roundup-4v1, four UAVs at most after a target while the other is unfound
-  # (docs/results.md, "One actor for the second half of stage 1").
+  # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG). The 4v1-view
+  # recipes (zoo/recipes/) play this preset with a roundup-4v1 model instead: see docs/results.md.
   n_envs: 8
   learning_rate: !!float 1.955e-3
   batch_size: 512
@@ -59,12 +51,8 @@ roundup-6v2:
   noise_std: 0.187
 roundup-8v2:
   n_timesteps: !!float 3.2e6
-  # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG).
-  # From scratch this block learns nothing here in the budget. The shipped model is the curriculum
-  # gcmsa-zero-shot-averaged instead (`sb3-roundup compare gcmsa-zero-shot-averaged --env roundup-8v2`):
-  # the budget's 2000 episodes on roundup-4v1, the mean of that run's actors over its second half
-  # shown this preset as a roundup-4v1, four UAVs at most after a target while the other is unfound
-  # (docs/results.md, "One actor for the second half of stage 1").
+  # Not tuned here: roundup-3v1's block, transferred (the same for GCMSA and MADDPG). The 4v1-view
+  # recipes (zoo/recipes/) play this preset with a roundup-4v1 model instead: see docs/results.md.
   n_envs: 8
   learning_rate: !!float 1.955e-3
   batch_size: 512

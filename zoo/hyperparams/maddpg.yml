@@ -14,11 +14,8 @@ default:
   tau: 0.01
   policy_kwargs: "dict(net_arch=[192, 192])"
 roundup-3v1:
-  # Found by the Optuna study results/tuning/maddpg/optuna/maddpg_roundup-3v1 (8 trials of 300,000
-  # agent-steps, tuning n_envs, learning_rate, batch_size, gamma, noise_std, then GCMSA's and TD3's
-  # best settings enqueued as trials 8 and 9): trial 8, GCMSA's best setting, success 0.94 over 50
-  # held-out episodes at 300k (its own search's best, trial 3, 0.58; TD3's setting 0.34). The same
-  # block as GCMSA's, so the 5-seed comparison trains both with identical hyperparameters.
+  # Tuned (the Optuna study results/tuning/maddpg/optuna/maddpg_roundup-3v1); the same block as
+  # GCMSA's, so both train with identical hyperparameters: see docs/results.md, Tuning.
   n_timesteps: !!float 1.2e6
   n_envs: 8
   learning_rate: !!float 1.955e-3

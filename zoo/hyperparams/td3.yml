@@ -14,10 +14,7 @@ default:
   noise_std: 0.1
   policy_kwargs: "dict(net_arch=[64, 64])"
 roundup-3v1:
-  # Found by the Optuna study results/tuning/td3/optuna/td3_roundup-3v1 (8 trials of 300,000
-  # agent-steps, tuning n_envs, learning_rate, batch_size, gamma, noise_std): trial 6, success 0.22
-  # over 50 held-out episodes at 300k (the next best 0.02; the default block scored 0.01-0.04 at 400k;
-  # GCMSA's and MADDPG's shared best, enqueued as trial 8, 0.18).
+  # Tuned (the Optuna study results/tuning/td3/optuna/td3_roundup-3v1): see docs/results.md, Tuning.
   n_envs: 8
   learning_rate: !!float 2.327e-3
   batch_size: 512
@@ -27,6 +24,14 @@ roundup-3v1:
   noise_std: 0.0385
 roundup-4v1:
   n_timesteps: !!float 1.6e6
+  # Not tuned here: roundup-3v1's block, transferred (as GCMSA's and MADDPG's are).
+  n_envs: 8
+  learning_rate: !!float 2.327e-3
+  batch_size: 512
+  gamma: 0.98
+  train_freq: 1
+  gradient_steps: 1
+  noise_std: 0.0385
 roundup-6v2:
   n_timesteps: !!float 2.4e6
 roundup-8v2:

@@ -1,3 +1,9 @@
+view: as-4v1
+layout_env: roundup-4v1
+reexpressed: 'The model was saved as a roundup-8v2-layout GCMSA whose actor carried the options nearest_target_only=True,
+  length_scale=1.6, nearest_teammates=3, pursuit_capacity=4; those are the view as-4v1 now, and model.zip is the
+  same actor weights in a roundup-4v1-layout model (its critic is untrained: the zero-shot transfer never trained
+  one), which gives the same actions through the view (tests/test_views.py).'
 hyperparams:
   policy: MlpPolicy
   n_envs: 8
@@ -9,8 +15,7 @@ hyperparams:
   alpha: 0.5
   lambda_scd: 0.2
   beta: 0.8
-  policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True,
-    length_scale=1.6, nearest_teammates=3, pursuit_capacity=4)
+  policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8)
   n_timesteps: 3200000.0
   train_freq: 1
   gradient_steps: 1
@@ -25,8 +30,7 @@ args:
   log_folder: results
   hyperparams:
     critic_warmup: 0
-    policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8, nearest_target_only=True,
-      length_scale=1.6, nearest_teammates=3, pursuit_capacity=4)
+    policy_kwargs: dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8)
   env_kwargs: {}
   hyperparams_folder: null
   eval_freq: 1

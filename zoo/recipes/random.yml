@@ -1,0 +1,2 @@
+description: "random heading rates (no training)"
+kind: controller

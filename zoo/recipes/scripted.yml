@@ -1,0 +1,2 @@
+description: "scripted controller (hand-written rules, no training)"
+kind: controller
