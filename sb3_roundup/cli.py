@@ -27,7 +27,7 @@ from sb3_roundup.zoo.models import find_model, load_for_scenario, play_policy
 from sb3_roundup.zoo.paths import shipped_evaluation, shipped_models, shipped_view
 from sb3_roundup.zoo.plotting import plot_paths, plot_runs
 from sb3_roundup.zoo.recipes import CONTROLLERS, load_recipes, trained_settings
-from sb3_roundup.zoo.shipped import ship, write_benchmark
+from sb3_roundup.zoo.shipped import ship, write_benchmark, write_cards
 from sb3_roundup.zoo.train import TrainArgs, resume, train
 from sb3_roundup.zoo.training_log import COGNITION_METRICS, plot_metrics
 from sb3_roundup.zoo.tuning import PRUNERS, SAMPLERS, optimize
@@ -288,13 +288,15 @@ def cmd_ship(args: argparse.Namespace) -> None:
         env=args.env,
         view=args.view,
         model=args.model,
+        test_record=args.test_record,
     )
     print(f"shipped {target}; {write_benchmark()} regenerated")
 
 
 def cmd_benchmark(args: argparse.Namespace) -> None:
-    """Regenerate zoo/benchmark.md from the shipped models' evaluations."""
-    print(f"wrote {write_benchmark()}")
+    """Regenerate zoo/benchmark.md and every shipped model's card from the shipped models' files."""
+    cards = write_cards()
+    print(f"wrote {write_benchmark()} and {len(cards)} cards")
 
 
 def _one_stage(name: str) -> bool:
@@ -497,13 +499,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-n", "--n-episodes", type=int, default=100, help="episodes of the card's evaluation")
     p.add_argument("--overwrite", action="store_true", help="replace a shipped model")
     p.add_argument("--comparison", help="a compare output's results.json with this run: the card lists every seed")
-    p.add_argument("--why", help="with --comparison: why this seed is the one shipped (written on the card)")
+    p.add_argument("--why", required=True, help="how this model was chosen, and on which episodes (written on the card)")
+    p.add_argument(
+        "--test-record", help="its recipe's test record (compare --split test): the card gives its test score and the recipe's"
+    )
     p.add_argument("--env", choices=sorted(SCENARIOS), help="ship it for this preset (default: the run's), with --view")
     p.add_argument("--view", help=f"the view it plays --env through ({sorted(VIEWS)} or JSON fields)")
     p.add_argument("--model", help="the run's file to ship (default its final model), e.g. an averaged actor")
     commands["ship"] = cmd_ship
 
-    p = sub.add_parser("benchmark", help="(developers) regenerate zoo/benchmark.md from the shipped models")
+    p = sub.add_parser("benchmark", help="(developers) regenerate zoo/benchmark.md and the cards from the shipped models")
     commands["benchmark"] = cmd_benchmark
 
     p = sub.add_parser("plot", help="learning curves of run folders")

@@ -13,10 +13,10 @@ import yaml
 
 from sb3_roundup.env.config import make_config
 from sb3_roundup.evaluation import run_episodes
+from sb3_roundup.protocol import LEGACY_CARD_SEED, TEST_SEED, VALIDATION_SEED
 from sb3_roundup.zoo.models import load_for_scenario, play_policy
 from sb3_roundup.zoo.paths import shipped_view
 from sb3_roundup.zoo.shipped import (
-    CARD_SEED,
     load_pretrained,
     shipped_evaluation,
     shipped_model_path,
@@ -36,7 +36,7 @@ def test_a_shipped_model_replays_its_card(algo, env_id):
     model = load_for_scenario(algo, shipped_model_path(algo, env_id), env_id, view=view)  # still fits (through its view)
     config = make_config(env_id)
     stats = run_episodes(config, play_policy(model, config, view), card["episodes"], seed=card["seed"])
-    assert card["seed"] == CARD_SEED
+    assert card["seed"] in (LEGACY_CARD_SEED, VALIDATION_SEED, TEST_SEED)
     same = stats.success == np.asarray(card["successes"])
     assert same.mean() >= 0.95, f"only {same.sum()} of {same.size} episodes have the card's outcome"
     card_reward = np.mean(card["team_rewards"])

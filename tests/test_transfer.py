@@ -183,7 +183,8 @@ def test_the_card_and_benchmark_row_of_a_stage_2_model_count_its_first_stage(tmp
         "source": "roundup-6v2_1/roundup-6v2.zip",
         "init_actor": _first_stage(first / "roundup-4v1.zip"),
     }
-    card = model_card(summary, {"seed": 2, "torch_threads": 1}, "sb3-roundup train ...", "policy: MlpPolicy")
+    config = {"args": {"seed": 2, "torch_threads": 1}, "hyperparams": {"policy": "MlpPolicy"}}
+    card = model_card({**summary, "commands": "sb3-roundup train ...", "chosen": "the only seed"}, config)
     assert (
         f"| actor started from | `{first / 'roundup-4v1.zip'}` (400,000 agent-steps on roundup-4v1, seed 2, 15.0 min); "
         "the critic started fresh (`--init-actor`) |" in card
@@ -191,4 +192,5 @@ def test_the_card_and_benchmark_row_of_a_stage_2_model_count_its_first_stage(tmp
     monkeypatch.setattr(shipped, "shipped_models", lambda: [("gcmsa", "roundup-6v2")])
     monkeypatch.setattr(shipped, "shipped_evaluation", lambda algo, env_id: summary)
     row = shipped.write_benchmark(tmp_path / "benchmark.md").read_text().splitlines()[-1]
-    assert row.endswith("| 1,800,000 + 400,000 on roundup-4v1 | 100 | 105.0 |")  # steps and minutes of both stages
+    assert "| 100 validation | not scored |" in row  # the card's set, and no test score
+    assert row.endswith("| 1,800,000 + 400,000 on roundup-4v1 | 105.0 |")  # steps and minutes of both stages

@@ -339,12 +339,23 @@ def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     assert [list(c["timesteps"]) for c in results[0].curves] == [[240, 480]] * 2  # the curve points of each seed
     # Shipping one seed of the comparison: its card lists every seed and says why this one.
     run = tmp_path / "maddpg" / "roundup-3v1_2"
-    with pytest.raises(ValueError, match="--comparison needs --why"):
+    with pytest.raises(ValueError, match="ship needs --why: say how this model was chosen"):
         ship(run, n_episodes=2, zoo_folder=tmp_path / "zoo", comparison=out / "results.json")
     target = ship(run, n_episodes=2, zoo_folder=tmp_path / "zoo", comparison=out / "results.json", why="the median seed")
     card = (target / "README.md").read_text()
     assert "| 0 | roundup-3v1_1 | 0.00 |  |" in card and "| 1 | roundup-3v1_2 | 0.00 | shipped |" in card
-    assert "Why this seed: the median seed" in card and "4 validation episodes (seeded 1000000 + k" in card
+    assert "| how it was chosen | the median seed |" in card and "4 episodes of the validation set (seeded 1000000 + k" in card
+    assert "| test | not scored on the test set" in card
+    # With the recipe's test record, the card's episodes are the test episodes and it gives the recipe's mean.
+    _, tested = compare(["maddpg"], "roundup-3v1", **kwargs, split="test", test_episodes=6)
+    record = tmp_path / "test" / "roundup-3v1" / "maddpg.json"
+    target = ship(run, zoo_folder=tmp_path / "zoo", why="the median seed", test_record=record, overwrite=True)
+    card = (target / "README.md").read_text()
+    assert f"| test | {tested[0].success[1]:.2f} (95% Wilson interval" in card and "over 6 test episodes" in card
+    assert "the recipe `maddpg`: 0.00 over its 2 seeds (no interval)" in card
+    assert json.loads((target / "evaluation.json").read_text())["seed"] == 5_000_000
+    with pytest.raises(ValueError, match="scored roundup-3v1, not roundup-4v1"):
+        ship(run, zoo_folder=tmp_path / "zoo", why="x", test_record=record, env="roundup-4v1")
     for run in (tmp_path / "maddpg").iterdir():
         (run / "roundup-3v1.zip").unlink()  # runs kept without their models, as results/ keeps them
     again, results_again = compare(["maddpg"], "roundup-3v1", **kwargs)

@@ -21,12 +21,12 @@ from sb3_roundup.atomic import atomic_file
 from sb3_roundup.env.config import make_config
 from sb3_roundup.env.views import ViewedVecEnv, parse_view, view_name
 from sb3_roundup.evaluation import run_episodes
-from sb3_roundup.protocol import LEGACY_CARD_SEED
+from sb3_roundup.protocol import LEGACY_CARD_SEED, LEGACY_HELDOUT_SEED, MIN_SEEDS, TEST_SEED, VALIDATION_SEED
 from sb3_roundup.zoo.algos import algo_class
 from sb3_roundup.zoo.models import load_for_scenario, play_policy
 from sb3_roundup.zoo.paths import shipped_evaluation, shipped_model_path, shipped_models, shipped_view, zoo_data
 from sb3_roundup.zoo.plotting import learning_curve, plot_curves
-from sb3_roundup.zoo.runs import read_sessions, run_args
+from sb3_roundup.zoo.runs import file_digest, read_sessions, run_args
 
 
 def load_pretrained(algo: str, env_id: str, **load_kwargs: Any) -> BaseAlgorithm:
@@ -44,11 +44,6 @@ def load_pretrained(algo: str, env_id: str, **load_kwargs: Any) -> BaseAlgorithm
     return algo_class(algo).load(shipped_model_path(algo, env_id), **load_kwargs)
 
 
-#: Episode k of a shipped model's card is seeded with CARD_SEED + k (validation episodes now:
-#: ``sb3_roundup.protocol``).
-CARD_SEED = LEGACY_CARD_SEED
-
-
 def ship(
     run_folder: str | Path,
     use_best: bool = False,
@@ -60,22 +55,28 @@ def ship(
     env: str | None = None,
     view: str | dict[str, Any] | None = None,
     model: str | Path | None = None,
+    test_record: str | Path | None = None,
 ) -> Path:
     """Copy a finished run's model into ``zoo/models/<algo>/<env>/`` with its evaluation, curve and card.
 
-    The model goes without its replay buffer (SB3 zips never hold one). Its evaluation is on
-    ``n_episodes`` episodes seeded ``CARD_SEED + k``. Refuses to replace a shipped model without
+    The model goes without its replay buffer (SB3 zips never hold one). With ``test_record`` (the
+    recipe's record of the test split, ``sb3-roundup compare --split test``) the card's evaluation is
+    the model's test score, played again on the same episodes, and the card gives the recipe's
+    all-seed test mean beside it; without, it is ``n_episodes`` validation episodes and the card says
+    the model is not scored on the test set. Refuses to replace a shipped model without
     ``overwrite``. ``zoo_folder`` defaults to the installed ``zoo/`` (the checkout's, editable).
 
     :param comparison: a ``compare`` output's ``results.json`` holding this run among its seeds: the
-        card then lists every seed's score, and ``why`` (required with it) says why this seed is
-        the one shipped.
+        card then lists every seed's score.
+    :param why: how this model was chosen, and on which episodes (required: the card says it).
     :param env: the preset the model is shipped for (default: the run's own), played through ``view``.
     :param view: the view the model plays ``env`` through (a name of ``VIEWS`` or its fields),
         written as ``view:`` in the shipped ``config.yml``.
     :param model: the file of the run to ship (default: its final model, or ``best_model.zip``),
         e.g. an averaged actor ``<env>_averaged_from_<steps>.zip``.
     """
+    if not why:
+        raise ValueError("ship needs --why: say how this model was chosen, and on which episodes")
     run = Path(run_folder)
     args = run_args(run)
     algo, run_env = args["algo"], args["env"]
@@ -89,11 +90,18 @@ def ship(
     target = Path(zoo_folder or zoo_data()) / "models" / algo / env_id
     if (target / "model.zip").exists() and not overwrite:
         raise ValueError(f"{target} already holds a shipped model; pass --overwrite to replace it")
+    test = _test_entry(Path(test_record), run, source, env_id) if test_record is not None else None
     env_kwargs = args["env_kwargs"] if env_id == run_env else {}
     loaded = load_for_scenario(algo, source, env_id, env_kwargs, view=shown)
     config = make_config(env_id, **env_kwargs)
-    stats = run_episodes(config, play_policy(loaded, config, shown), n_episodes, seed=CARD_SEED)
-    summary = {"algo": algo, "env": env_id, "seed": CARD_SEED, "n_timesteps": int(loaded.num_timesteps), **stats.summary()}
+    seed, episodes = (TEST_SEED, test["episodes"]) if test else (VALIDATION_SEED, n_episodes)
+    stats = run_episodes(config, play_policy(loaded, config, shown), episodes, seed=seed)
+    if test and stats.success_rate != test["success"][0]:
+        raise ValueError(
+            f"{source} scores {stats.success_rate:.3f} on the test episodes, not the {test['success'][0]:.3f} of "
+            f"{test_record}: the record scored another model"
+        )
+    summary = {"algo": algo, "env": env_id, "seed": seed, "n_timesteps": int(loaded.num_timesteps), **stats.summary()}
     if shown is not None:
         summary["view"], summary["trained_on"] = view_name(shown), run_env
     summary["successes"] = stats.success.tolist()  # per episode: tests replay the first few exactly
@@ -102,19 +110,20 @@ def ship(
     summary["wall_seconds"] = round(sum(s["wall_seconds"] for s in sessions), 1)
     summary["machine"] = sessions[-1]["machine"] if sessions else "unknown"
     summary["source"] = f"{run.name}/{source.name}"
+    summary["commands"] = (run / "command.txt").read_text().strip()
+    summary["chosen"], summary["test"] = why, test
     if args.get("init_actor"):
         summary["init_actor"] = _first_stage(Path(args["init_actor"]))
     if comparison is not None:
-        summary["seeds"], summary["why"] = _comparison_seeds(Path(comparison), algo, run), why
-        if not why:
-            raise ValueError("--comparison needs --why: say why this seed is the one shipped")
+        summary["seeds"] = _comparison_seeds(Path(comparison), algo, run)
 
     target.mkdir(parents=True, exist_ok=True)
     with atomic_file(target / "model.zip") as file:
         file.write(source.read_bytes())
+    shipped = {"hyperparams": yaml.safe_load((run / run_env / "config.yml").read_text()), "args": args}
+    shipped = {**({"view": view_name(shown)} if shown else {}), **shipped}
     with atomic_file(target / "config.yml", mode="w") as file:
-        shipped = {"hyperparams": yaml.safe_load((run / run_env / "config.yml").read_text()), "args": args}
-        yaml.safe_dump({**({"view": view_name(shown)} if shown else {}), **shipped}, file, sort_keys=False)
+        yaml.safe_dump(shipped, file, sort_keys=False)
     with atomic_file(target / "evaluation.json", mode="w") as file:
         json.dump(summary, file, indent=2)
     plot_curves(
@@ -125,10 +134,33 @@ def ship(
         f"{algo} on {run_env}",
     )
     with atomic_file(target / "README.md", mode="w") as file:
-        file.write(
-            model_card(summary, args, (run / "command.txt").read_text().strip(), (run / run_env / "config.yml").read_text())
-        )
+        file.write(model_card(summary, shipped))
     return target
+
+
+def _test_entry(record_file: Path, run: Path, source: Path, env_id: str) -> dict[str, Any]:
+    """What the card says of the test split: this model's score in the recipe's test record, and the recipe's mean."""
+    record = json.loads(record_file.read_text()) if record_file.exists() else None
+    if record is None or record.get("split") != "test" or record.get("kind") != "trained":
+        raise ValueError(f"--test-record {record_file} is not a trained recipe's record of `compare --split test`")
+    if record["preset"] != env_id:
+        raise ValueError(f"--test-record {record_file} scored {record['preset']}, not {env_id}")
+    entry = next((e for e in record["seeds"] if Path(e["run"]).resolve() == run.resolve()), None)
+    if entry is None:
+        runs = [e["run"] for e in record["seeds"]]
+        raise ValueError(f"--test-record {record_file} has no seed of {run}; its runs are {runs}")
+    if entry["model_sha256"] != file_digest(source):
+        raise ValueError(f"--test-record {record_file} scored {entry['model']} of {run}, not {source.name}")
+    return {
+        "record": str(record_file),
+        "recipe": record["recipe"],
+        "commit": record["commit"],
+        "episodes": record["episodes"],
+        "seed": entry["seed"],
+        "success": [entry["success_rate"], *entry["success_ci95"]],
+        "recipe_success": record["success"],
+        "n_seeds": record["n_seeds"],
+    }
 
 
 def _first_stage(init_actor: Path) -> dict[str, Any]:
@@ -164,46 +196,79 @@ def _comparison_seeds(results_file: Path, algo: str, run: Path) -> dict[str, Any
     }
 
 
+def episode_set(seed: int) -> str:
+    """What the episodes seeded ``seed`` + k are for (``sb3_roundup.protocol``)."""
+    return {
+        TEST_SEED: "test",
+        VALIDATION_SEED: "validation",
+        LEGACY_CARD_SEED: "validation (the model cards' episodes of earlier releases)",
+        LEGACY_HELDOUT_SEED: "validation (the held-out set of earlier releases)",
+    }.get(seed, "other")
+
+
 def _seeds_section(summary: dict[str, Any]) -> str:
     seeds = summary.get("seeds")
     if not seeds:
         return ""
-    shipped = summary["source"].split("/")[0]
+    shipped = seeds.get("shipped", summary["source"].split("/")[0])
     rows = "\n".join(
         f"| {k} | {run} | {success:.2f} | {'shipped' if run == shipped else ''} |"
         for k, (run, success) in enumerate(zip(seeds["runs"], seeds["success"], strict=True))
     )
     mean, lo, hi = seeds["mean_success"]
-    interval = f"95% bootstrap interval {lo:.2f}-{hi:.2f}" if lo is not None else f"{len(seeds['runs'])} seeds, no interval"
+    interval = f"95% bootstrap interval {lo:.2f}-{hi:.2f}" if lo is not None and len(seeds["runs"]) >= MIN_SEEDS else None
+    interval = interval or f"{len(seeds['runs'])} seeds, no interval"
+    where = episode_set(seeds["heldout_seed"]) if isinstance(seeds["heldout_seed"], int) else seeds["split"]
     return f"""
-Every training seed of the recipe, on {seeds["episodes"]} {seeds["split"]} episodes (seeded {seeds["heldout_seed"]} + k;
+Every training seed of the recipe, on {seeds["episodes"]} episodes of the {where} set (seeded {seeds["heldout_seed"]} + k;
 `{seeds["comparison"]}`): mean success {mean:.2f} ({interval}).
 
 | seed | run | success | |
 |---:|---|---:|---|
 {rows}
-
-Why this seed: {summary["why"]}
 """
 
 
-def model_card(summary: dict[str, Any], args: dict[str, Any], commands: str, config: str) -> str:
-    """The card (``README.md``) of a shipped model: how it was trained and how it scores."""
+def _test_row(summary: dict[str, Any]) -> str:
+    test = summary.get("test")
+    if not test:
+        return "not scored on the test set (episodes seeded 5,000,000 + k): every score on this card is a validation score"
+    rate, lo, hi = test["success"]
+    mean, mean_lo, mean_hi = test["recipe_success"]
+    recipe = f"{mean:.2f} over its {test['n_seeds']} seeds"
+    recipe += f" (95% bootstrap interval {mean_lo:.2f}-{mean_hi:.2f})" if mean_lo is not None else " (no interval)"
+    return (
+        f"{rate:.2f} (95% Wilson interval {lo:.2f}-{hi:.2f}) over {test['episodes']} test episodes; the recipe "
+        f"`{test['recipe']}`: {recipe}; scored once at commit {test['commit'][:12]} (`{test['record']}`)"
+    )
+
+
+def model_card(summary: dict[str, Any], shipped_config: dict[str, Any]) -> str:
+    """The card (``README.md``) of a shipped model, from its ``evaluation.json`` and ``config.yml``: how it
+    was trained, through which view, how it was chosen, and how it scores."""
+    args = shipped_config.get("args") or {}
     lo, hi = summary["success_ci95"]
-    episodes = f"{summary['episodes']} episodes (episode k seeded {summary['seed']} + k)"
+    where = episode_set(summary["seed"])
+    episodes = f"{summary['episodes']} episodes of the {where} set (episode k seeded {summary['seed']} + k)"
+    trained_on = summary.get("trained_on", summary["env"])
     rows = {
-        "success": f"{summary['success_rate']:.2f} (95% Wilson interval {lo:.2f}-{hi:.2f}) over {episodes}",
+        "trained": f"{summary['n_timesteps']:,} agent-steps on {trained_on}, seed {args.get('seed', '?')}",
+        "view": (
+            f"plays {summary['env']} through the view `{summary['view']}` (`sb3_roundup.env.views`): a hand-written "
+            "reduction of the observation, part of the controller, not learnt"
+            if summary.get("view")
+            else "none: it sees the preset's whole observation"
+        ),
+        "how it was chosen": summary.get("chosen") or "not recorded",
+        "test": _test_row(summary),
+        "success on this card's episodes": f"{summary['success_rate']:.2f} (95% Wilson interval {lo:.2f}-{hi:.2f}) "
+        f"over {episodes}",
         "team reward": f"{summary['mean_team_reward']:.1f} +- {summary['std_team_reward']:.1f} (summed over the UAVs)",
         "episode length": f"{summary['mean_length']:.0f} steps",
-        "training": f"{summary['n_timesteps']:,} agent-steps, seed {args['seed']}",
-        "wall time": f"{summary['wall_seconds'] / 60:.1f} min on {summary['machine']}, torch threads {args['torch_threads']}",
+        "wall time": f"{summary['wall_seconds'] / 60:.1f} min on {summary['machine']}, torch threads "
+        f"{args.get('torch_threads', '?')}",
         "model": f"`{summary['source']}` of the run",
     }
-    if summary.get("view"):
-        rows["view"] = (
-            f"trained on {summary['trained_on']}, played on {summary['env']} through the view `{summary['view']}` "
-            "(`sb3_roundup.env.views`): a hand-written part of the controller"
-        )
     stage = summary.get("init_actor")
     if stage:
         trained = ""
@@ -214,6 +279,7 @@ def model_card(summary: dict[str, Any], args: dict[str, Any], commands: str, con
     table = "\n".join(f"| {key} | {value} |" for key, value in rows.items())
     rerun = f"sb3-roundup evaluate {summary['algo']} --env {summary['env']} -n {summary['episodes']} --seed {summary['seed']}"
     # (a shipped model's view is read from its config.yml: the command needs no --view)
+    hyperparams = yaml.safe_dump(shipped_config.get("hyperparams") or {}, sort_keys=False).strip()
     return f"""# {summary["algo"]} on {summary["env"]}
 
 | | |
@@ -223,17 +289,31 @@ def model_card(summary: dict[str, Any], args: dict[str, Any], commands: str, con
 Trained with (every command that ran the run; the first started it):
 
 ```bash
-{commands}
+{summary.get("commands", "not recorded")}
 ```
 
 Hyperparameters (`config.yml` beside this card holds them with the run's arguments):
 
 ```yaml
-{config.strip()}
+{hyperparams}
 ```
 
 Re-evaluate: `{rerun}`. Learning curve: `learning_curve.png` (success over the training-time evaluations).
 """
+
+
+def write_cards(zoo_folder: str | Path | None = None) -> list[Path]:
+    """Regenerate every shipped model's card from its ``evaluation.json`` and ``config.yml`` (never by hand)."""
+    written = []
+    for folder in sorted((Path(zoo_folder or zoo_data()) / "models").glob("*/*")):
+        if not (folder / "evaluation.json").exists():
+            continue
+        summary = json.loads((folder / "evaluation.json").read_text())
+        config = yaml.safe_load((folder / "config.yml").read_text()) if (folder / "config.yml").exists() else {}
+        with atomic_file(folder / "README.md", mode="w") as file:
+            file.write(model_card(summary, config or {}))
+        written.append(folder / "README.md")
+    return written
 
 
 def write_benchmark(path: str | Path | None = None) -> Path:
@@ -242,13 +322,15 @@ def write_benchmark(path: str | Path | None = None) -> Path:
     lines = [
         "# Shipped models",
         "",
-        "Generated by `sb3-roundup benchmark` from each model's `evaluation.json`: episodes seeded",
-        f"{CARD_SEED} + k, deterministic policy. Success with its 95% Wilson interval; team reward summed over the UAVs.",
-        "A model with a view was trained on the preset in brackets and plays this one through the view.",
+        "Generated by `sb3-roundup benchmark` from each model's `evaluation.json`, deterministic policy. Success with",
+        "its 95% Wilson interval on the card's episodes, whose set the column says (`sb3_roundup.protocol`); the test",
+        "column is the model's score on the test episodes (5,000,000 + k) where its recipe has been scored there. A",
+        "model with a view was trained on the preset in brackets and plays this one through the view, a hand-written",
+        "reduction of its observation. How each model was trained and chosen is on its card (`models/ALGO/ENV/README.md`).",
         "",
-        "| algo | env_id | view | success (95% CI) | team reward (mean +- std) | n_timesteps | eval_episodes "
+        "| algo | env_id | view | success (95% CI) | episodes | test | team reward (mean +- std) | n_timesteps "
         "| wall time (min) |",
-        "|---|---|---|---:|---:|---:|---:|---:|",
+        "|---|---|---|---:|---|---:|---:|---:|---:|",
     ]
     for algo, env_id in shipped_models():
         e = shipped_evaluation(algo, env_id)
@@ -261,9 +343,11 @@ def write_benchmark(path: str | Path | None = None) -> Path:
             steps += f" + {stage['n_timesteps']:,} on {stage['env']}"
             seconds += stage["wall_seconds"]
         view = f"{e['view']} ({e['trained_on']})" if e.get("view") else ""
+        test = f"{e['test']['success'][0]:.2f}" if e.get("test") else "not scored"
         lines.append(
-            f"| {algo} | {env_id} | {view} | {e['success_rate']:.2f} ({lo:.2f}-{hi:.2f}) | {e['mean_team_reward']:.1f} +- "
-            f"{e['std_team_reward']:.1f} | {steps} | {e['episodes']} | {seconds / 60:.1f} |"
+            f"| {algo} | {env_id} | {view} | {e['success_rate']:.2f} ({lo:.2f}-{hi:.2f}) | {e['episodes']} "
+            f"{episode_set(e['seed']).split(' ')[0]} | {test} | {e['mean_team_reward']:.1f} +- {e['std_team_reward']:.1f} "
+            f"| {steps} | {seconds / 60:.1f} |"
         )
     with atomic_file(path, mode="w") as file:
         file.write("\n".join(lines) + "\n")
