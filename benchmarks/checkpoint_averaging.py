@@ -55,12 +55,12 @@ def main() -> None:
         if not args.means_only:
             each = [success(run, path, args.env, args.view, args.episodes) for path in checkpoints_from(run, start).values()]
             cells += [
-                " / ".join(f"{s:.2f}" for s in each),
-                f"{success(run, run / f'{env}.zip', args.env, args.view, args.episodes):.2f}",
+                " / ".join(f"{s:.3f}" for s in each),
+                f"{success(run, run / f'{env}.zip', args.env, args.view, args.episodes):.3f}",
             ]
         for steps in args.from_steps:
             mean_actor = average_actor(run, algo, env, steps)
-            cells.append(f"{success(run, mean_actor, args.env, args.view, args.episodes):.2f}")
+            cells.append(f"{success(run, mean_actor, args.env, args.view, args.episodes):.3f}")
         print(f"| {run} | {' | '.join(cells)} |", flush=True)
 
 
