@@ -4,8 +4,8 @@ of the episode (arenas that have ended are left out).
 
     python benchmarks/reward_terms.py --env roundup-3v1 roundup-6v2 --controller random
 
-Used in docs/results.md ("roundup-6v2") to compare how much of the shaping moves with what a UAV
-does on each preset.
+Used in docs/notebook/2026-12-15-roundup-6v2-from-scratch-and-curricula.md to compare how much of
+the shaping moves with what a UAV does on each preset.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 # GCMSA on the roundup presets (rl-baselines3-zoo format; step counts are agent-steps).
 # The default block is the first recipe, as measured in docs/algorithms.md (benchmarks/easy_learning.py
 # --setting full); roundup-3v1 is tuned, with the same tuner and budget as MADDPG and TD3
-# (docs/results.md, "Tuning"), and the other presets take its block untuned. n_timesteps is the
+# (docs/notebook/2026-12-15-tuning-and-roundup-3v1.md), and the other presets take its block untuned. n_timesteps is the
 # paper's budget, 2000 episodes of 200 steps x N UAVs.
 default:
   policy: MlpPolicy
@@ -17,7 +17,7 @@ default:
   policy_kwargs: "dict(embed_dim=64, net_arch=[128], n_heads=4, latent_dim=8)"
 roundup-3v1:
   # Tuned (the Optuna study results/tuning/gcmsa/optuna/gcmsa_roundup-3v1; the paper's alpha, lambda,
-  # beta kept); the same block as MADDPG's: see docs/results.md, Tuning.
+  # beta kept); the same block as MADDPG's: see docs/notebook/2026-12-15-tuning-and-roundup-3v1.md.
   n_timesteps: !!float 1.2e6
   learning_rate: !!float 1.955e-3
   batch_size: 512

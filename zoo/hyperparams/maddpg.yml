@@ -1,6 +1,6 @@
 # MADDPG (agent-centred critic) on the roundup presets (rl-baselines3-zoo format; agent-steps).
 # The default block is the first recipe (GCMSA's training settings); roundup-3v1 is tuned, with the
-# same tuner and budget as GCMSA and TD3 (docs/results.md, "Tuning"), and the other presets take
+# same tuner and budget as GCMSA and TD3 (docs/notebook/2026-12-15-tuning-and-roundup-3v1.md), and the other presets take
 # its block untuned, as GCMSA does.
 # On the two-target presets the critic is narrowed to keep its size within 1.5x of GCMSA's
 # (python benchmarks/model_sizes.py).
@@ -15,7 +15,7 @@ default:
   policy_kwargs: "dict(net_arch=[192, 192])"
 roundup-3v1:
   # Tuned (the Optuna study results/tuning/maddpg/optuna/maddpg_roundup-3v1); the same block as
-  # GCMSA's, so both train with identical hyperparameters: see docs/results.md, Tuning.
+  # GCMSA's, so both train with identical hyperparameters: see docs/notebook/2026-12-15-tuning-and-roundup-3v1.md.
   n_timesteps: !!float 1.2e6
   n_envs: 8
   learning_rate: !!float 1.955e-3

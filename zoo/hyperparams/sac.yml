@@ -1,6 +1,6 @@
 # SAC as parameter-shared independent learners on the roundup view (rl-baselines3-zoo format;
 # agent-steps). The default block is the off-policy settings shared with TD3's default; roundup-3v1
-# takes TD3's tuned block (docs/results.md, "Tuning"), transferred untuned: SAC is a reference
+# takes TD3's tuned block (docs/notebook/2026-12-15-tuning-and-roundup-3v1.md), transferred untuned: SAC is a reference
 # learner here, shipped for users to compare with, not one of the tuned comparison's algorithms.
 default:
   policy: MlpPolicy

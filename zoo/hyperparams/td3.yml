@@ -1,6 +1,6 @@
 # SB3 TD3 as parameter-shared independent learners on the roundup view (rl-baselines3-zoo format;
 # agent-steps). The default block is the settings of benchmarks/easy_learning.py; roundup-3v1 is
-# tuned, with the same tuner and budget as GCMSA and MADDPG (docs/results.md, "Tuning").
+# tuned, with the same tuner and budget as GCMSA and MADDPG (docs/notebook/2026-12-15-tuning-and-roundup-3v1.md).
 default:
   policy: MlpPolicy
   n_timesteps: !!float 1.2e6
@@ -14,7 +14,7 @@ default:
   noise_std: 0.1
   policy_kwargs: "dict(net_arch=[64, 64])"
 roundup-3v1:
-  # Tuned (the Optuna study results/tuning/td3/optuna/td3_roundup-3v1): see docs/results.md, Tuning.
+  # Tuned (the Optuna study results/tuning/td3/optuna/td3_roundup-3v1): see docs/notebook/2026-12-15-tuning-and-roundup-3v1.md.
   n_envs: 8
   learning_rate: !!float 2.327e-3
   batch_size: 512

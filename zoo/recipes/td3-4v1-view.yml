@@ -9,6 +9,6 @@ stages:
     share: 1.0
 # Stage 1's final actor, or its actor averaged over the checkpoints from this share of its budget
 # on: the same field, chosen the same way (on validation episodes) for every 4v1-view recipe
-# (docs/results.md, "Choosing the actor").
+# (docs/results.md, "Choosing the actor of rows (b)").
 average_from: 0.75
 view: as-4v1
