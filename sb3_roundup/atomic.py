@@ -42,7 +42,10 @@ def atomic_path(path: str | os.PathLike[str], default_suffix: str | None = None)
     """
     final = with_suffix(path, default_suffix)
     final.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=final.parent, prefix=f".{final.name}.", suffix=f".tmp{final.suffix}")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=final.parent, prefix=f".{final.name}.", suffix=f".tmp{final.suffix}")
+    except OSError as err:  # named for the file meant, not the random temporary name
+        raise type(err)(err.errno, err.strerror, str(final)) from None
     os.close(fd)
     try:
         yield Path(tmp)
@@ -60,3 +63,30 @@ def atomic_file(path: str | os.PathLike[str], default_suffix: str | None = None,
         raise ValueError(f"mode={mode!r} is invalid: atomic files are written with 'wb' or 'w'")
     with atomic_path(path, default_suffix) as tmp, open(tmp, mode) as file:
         yield file
+
+
+def check_writable(path: str | os.PathLike[str], default_suffix: str | None = None) -> Path:
+    """The file a writer of :func:`atomic_path` will write for ``path``, checked before any work is done
+    (an episode played, a model loaded), so that a bad output path fails at once rather than at the end.
+
+    The nearest existing folder above the file must take a new file: a temporary one is created there
+    and removed again, as only trying tells (``/proc``, read-only mounts, and for root every mode bit
+    says yes). Folders still missing are left for the writer to create.
+
+    :raises ValueError: naming the path and why it cannot be written.
+    """
+    final = with_suffix(path, default_suffix)
+    if final.is_dir():
+        raise ValueError(f"cannot write {final}: it is a folder; give a file name")
+    folder = final.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise ValueError(f"cannot write {final}: {folder} is not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=f".{final.name}.", suffix=".tmp")
+    except OSError as err:
+        raise ValueError(f"cannot write {final}: {folder} takes no new file ({err.strerror})") from None
+    os.close(fd)
+    os.remove(probe)
+    return final

@@ -11,7 +11,9 @@ import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import TextIO
 
+from sb3_roundup.atomic import check_writable
 from sb3_roundup.env.config import SCENARIOS, RoundupConfig, make_config
 from sb3_roundup.env.render import save_animation, save_trajectory_plot
 from sb3_roundup.env.scripted import ScriptedController
@@ -20,6 +22,7 @@ from sb3_roundup.env.views import VIEWS, ReductionView, parse_view
 from sb3_roundup.evaluation import JointPolicy, random_policy, record_episode, run_episodes
 from sb3_roundup.protocol import SPLITS, VALIDATION_SEED
 from sb3_roundup.zoo.algos import ALGOS
+from sb3_roundup.zoo.buffers import convert_buffer
 from sb3_roundup.zoo.compare import compare
 from sb3_roundup.zoo.export import export_onnx
 from sb3_roundup.zoo.hyperparams import parse_overrides
@@ -28,7 +31,7 @@ from sb3_roundup.zoo.paths import shipped_evaluation, shipped_models, shipped_vi
 from sb3_roundup.zoo.plotting import plot_paths, plot_runs
 from sb3_roundup.zoo.recipes import CONTROLLERS, load_recipes, trained_settings
 from sb3_roundup.zoo.shipped import ship, write_benchmark, write_cards
-from sb3_roundup.zoo.train import TrainArgs, resume, train
+from sb3_roundup.zoo.train import TrainArgs, TrainingFailed, TrainingInterrupted, check_device, device_note, resume, train
 from sb3_roundup.zoo.training_log import COGNITION_METRICS, plot_metrics
 from sb3_roundup.zoo.tuning import PRUNERS, SAMPLERS, optimize
 
@@ -44,7 +47,7 @@ def _controller(name: str, config: RoundupConfig, seed: int) -> JointPolicy:
         return ScriptedController(config)
     if name == "random":
         return random_policy(seed)
-    raise SystemExit(f"error: unknown controller {name!r}; allowed: {list(BUILTIN_CONTROLLERS)}")
+    raise ValueError(f"unknown controller {name!r}; allowed: {list(BUILTIN_CONTROLLERS)}")
 
 
 def _view(args: argparse.Namespace, scenario: str) -> str | dict | None:
@@ -69,32 +72,56 @@ def _run_env(args: argparse.Namespace, scenario: str, config: RoundupConfig, vie
     return scenario
 
 
-def _policy(args: argparse.Namespace, scenario: str, config: RoundupConfig) -> JointPolicy:
-    """The joint policy ``args.algo`` names: a built-in controller, or a trained model (shipped by
-    default, or picked from a log folder with ``--folder``, ``--exp-id``, ``--load-best``,
-    ``--load-checkpoint``), through ``--view`` (or a shipped model's view) if any."""
+def _policy(
+    args: argparse.Namespace, scenario: str, config: RoundupConfig, out: TextIO = sys.stderr
+) -> tuple[JointPolicy, Path | None]:
+    """The joint policy ``args.algo`` names and its model file (``None`` for a controller): a built-in
+    controller, or a trained model (shipped by default, or picked from a log folder with ``--folder``,
+    ``--exp-id``, ``--load-best``, ``--load-checkpoint``), through ``--view`` (or a shipped model's view)
+    if any. Which model it is goes to ``out``."""
     if args.algo in BUILTIN_CONTROLLERS:
         if getattr(args, "view", None):
             raise ValueError(f"--view shows observations to a trained model; {args.algo} reads the whole arena")
-        return _controller(args.algo, config, args.seed)
+        return _controller(args.algo, config, args.seed), None
     view = parse_view(_view(args, scenario))
     run_env = _run_env(args, scenario, config, view)
     path = find_model(args.algo, run_env, args.folder, args.exp_id, args.load_best, args.load_checkpoint)
-    print(f"{args.algo}: {path}" + ("" if view is None else f" through the view {view.describe()}"), file=sys.stderr)
-    return play_policy(load_for_scenario(args.algo, path, scenario, _env_kwargs(args), view), config, view)
+    which = "the shipped model " if args.folder is None else ""
+    print(f"{args.algo}: {which}{path}" + ("" if view is None else f" through the view {view.describe()}"), file=out)
+    return play_policy(load_for_scenario(args.algo, path, scenario, _env_kwargs(args), view), config, view), path
 
 
 def _env_kwargs(args: argparse.Namespace) -> dict:
-    """``--env-kwargs`` as a dict of RoundupConfig overrides (bad JSON is a ValueError, reported cleanly)."""
-    overrides = json.loads(args.env_kwargs) if args.env_kwargs else {}
+    """``--env-kwargs`` as a dict of RoundupConfig overrides (bad JSON is a ValueError naming the flag)."""
+    try:
+        overrides = json.loads(args.env_kwargs) if args.env_kwargs else {}
+    except json.JSONDecodeError as err:
+        example = '{"max_steps": 100}'
+        raise ValueError(f"--env-kwargs {args.env_kwargs!r} is not valid JSON ({err}); e.g. '{example}'") from None
     if not isinstance(overrides, dict):
         raise ValueError(f"--env-kwargs must be a JSON object of RoundupConfig fields, got {args.env_kwargs!r}")
     return overrides
 
 
-def _check_new_file(path: str | None, overwrite: bool) -> None:
-    if path and Path(path).exists() and not overwrite:
-        raise SystemExit(f"error: {path} already exists; pass --overwrite to replace it")
+def _check_new_file(path: str | None, overwrite: bool, default_suffix: str | None = None) -> None:
+    """Refuse an output file before any work is done: one that exists (without ``--overwrite``; checked
+    under the name the writer gives it, ``x`` written as ``x.onnx``), or one that cannot be written."""
+    if not path:
+        return
+    final = check_writable(path, default_suffix)
+    if final.exists() and not overwrite:
+        raise ValueError(f"{final} already exists; pass --overwrite to replace it")
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1 (a bad one is argparse's one-line usage error)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is invalid: must be an integer >= 1") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is invalid: must be an integer >= 1")
+    return value
 
 
 def cmd_list(args: argparse.Namespace) -> None:
@@ -134,7 +161,8 @@ def cmd_enjoy(args: argparse.Namespace) -> None:
     _check_new_file(args.png, args.overwrite)
     config = make_config(args.env, **_env_kwargs(args))
     (options,) = start_options(config, args.start, 1, seed=args.seed)
-    episode = record_episode(config, _policy(args, args.env, config), seed=args.seed, options=options)
+    policy, _ = _policy(args, args.env, config)
+    episode = record_episode(config, policy, seed=args.seed, options=options)
     outcome = "success" if episode.success else "failure"
     where = "" if args.start == "anywhere" else f", target start: {args.start}"
     print(f"{args.algo} on {args.env} (seed {args.seed}{where}): {outcome} after {episode.length} steps, ", end="")
@@ -153,11 +181,13 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     results = []
     for scenario in args.env:
         config = make_config(scenario, **_env_kwargs(args))
-        policy = _policy(args, scenario, config)
+        policy, path = _policy(args, scenario, config, out=sys.stderr if args.json else sys.stdout)
         for start in args.starts:
             options = start_options(config, start, args.n_episodes, seed=args.seed)
             stats = run_episodes(config, policy, args.n_episodes, seed=args.seed, options=options)
             s = {"algo": args.algo, "env": scenario, "starts": start, "seed": args.seed, **stats.summary()}
+            if path is not None:
+                s["model"] = str(path)
             results.append(s)
             if not args.json:
                 lo, hi = s["success_ci95"]
@@ -177,6 +207,7 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
 def cmd_train(args: argparse.Namespace) -> None:
     """Train an algorithm (or a one-stage recipe: its algorithm with its hyperparameters) on a scenario
     into a new run folder, or ``--resume`` a run in place."""
+    check_device(args.device)
     if args.resume:
         resume(args.resume, algo=args.algo, env_id=args.env)  # algo and --env only if given: the run knows its own
         return
@@ -186,6 +217,7 @@ def cmd_train(args: argparse.Namespace) -> None:
     algo, overrides = (args.algo, {}) if args.algo in ALGOS else trained_settings(args.algo)
     overrides = {**overrides, **parse_overrides(args.hyperparams)}
     if args.optimize:
+        device_note(args.device)
         optimize(
             algo,
             args.env,
@@ -262,7 +294,7 @@ def cmd_export(args: argparse.Namespace) -> None:
     """Write the decentralised actor of a trained model as ONNX (the shipped model by default)."""
     if args.algo in BUILTIN_CONTROLLERS:
         raise ValueError(f"{args.algo} is a built-in controller with no network to export; export one of {sorted(ALGOS)}")
-    _check_new_file(args.onnx, args.overwrite)
+    _check_new_file(args.onnx, args.overwrite, default_suffix="onnx")
     path = find_model(args.algo, args.env, args.folder, args.exp_id, args.load_best, args.load_checkpoint)
     env_kwargs, view = _env_kwargs(args), parse_view(_view(args, args.env))
     model = load_for_scenario(args.algo, path, args.env, env_kwargs, view)
@@ -291,6 +323,13 @@ def cmd_ship(args: argparse.Namespace) -> None:
         test_record=args.test_record,
     )
     print(f"shipped {target}; {write_benchmark()} regenerated")
+
+
+def cmd_convert_buffer(args: argparse.Namespace) -> None:
+    """Turn a trusted replay buffer pickled by an earlier release into arrays (``.npz``), which resume reads."""
+    target, named = convert_buffer(args.file, args.overwrite)
+    print(f"wrote {target}" + (f"; {target.parent / 'latest.yml'} now names it (resume reads it)" if named else ""))
+    print(f"{args.file} is left as it was: delete it once the run has resumed (a resume removes it itself)")
 
 
 def cmd_benchmark(args: argparse.Namespace) -> None:
@@ -353,7 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--gif", help="write the episode as an animated GIF here")
     p.add_argument("--png", help="write the trajectory plot (Fig. 8-10 style) here")
-    p.add_argument("--every", type=int, default=2, help="GIF frame every N steps (default 2)")
+    p.add_argument("--every", type=positive_int, default=2, help="GIF frame every N steps (default 2)")
     p.add_argument("--env-kwargs", help="RoundupConfig overrides as JSON, e.g. '{\"max_steps\": 100}'")
     add_view(p)
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
@@ -435,7 +474,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--resume", metavar="RUN_FOLDER", help="continue the run in RUN_FOLDER in place, from its newest checkpoint"
     )
     p.add_argument("-tb", "--tensorboard-log", help="tensorboard log folder")
-    p.add_argument("-P", "--progress", action="store_true", help="show a progress bar")
+    p.add_argument(
+        "-P",
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="a progress bar with the time left (default: when the output is a terminal)",
+    )
     p.add_argument("--device", default="cpu", help="torch device (default cpu)")
     p.add_argument("--torch-threads", type=int, default=1, help="torch threads (default 1: two runs share two cores)")
     p.add_argument("--verbose", type=int, default=1, help="0 quiet, 1 progress lines and SB3's training logs")
@@ -511,6 +556,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("benchmark", help="(developers) regenerate zoo/benchmark.md and the cards from the shipped models")
     commands["benchmark"] = cmd_benchmark
 
+    p = sub.add_parser(
+        "convert-buffer",
+        help="turn a replay buffer pickled by an earlier release (.pkl) into arrays (.npz); this unpickles it, "
+        "so only for a file you trust",
+    )
+    p.add_argument("file", help="the .pkl (e.g. RUN/checkpoints/rl_model_replay_buffer_STEPS_steps.pkl)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing .npz of the same name")
+    commands["convert-buffer"] = cmd_convert_buffer
+
     p = sub.add_parser("plot", help="learning curves of run folders")
     p.add_argument("runs", nargs="+", help="run folders (LOG_FOLDER/ALGO/ENV_N)")
     p.add_argument("-o", "--output", default="curves.png", help="writes OUTPUT_success.png and OUTPUT_team_reward.png")
@@ -527,13 +581,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def error_line(message: object) -> str:
+    """``sb3-roundup: error: <message>`` in one line, as argparse's usage errors: a message of several
+    lines (PyYAML's, SB3's) joined with "; ", and an "Error:" of its own dropped (no "error: Error:")."""
+    text = "; ".join(line.strip() for line in str(message).splitlines() if line.strip()) or "failed"
+    while text[:6].lower() == "error:":
+        text = text[6:].strip()
+    return f"sb3-roundup: error: {text}\n"
+
+
 def main(argv: list[str] | None = None) -> None:
+    """Run a sub-command. A bad value (``ValueError``) is one line and status 2, as argparse's usage errors;
+    a run that cannot go on (``TrainingFailed``, an ``OSError``) one line and status 1; an interrupted
+    training, once saved, the signal's conventional status (130 for SIGINT, 143 for SIGTERM)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         args._commands[args.command](args)
+    except TrainingInterrupted as stop:  # (the session said where it stopped and how to resume)
+        parser.exit(stop.exit_status)
+    except KeyboardInterrupt:
+        parser.exit(130, "sb3-roundup: interrupted\n")
     except ValueError as err:  # bad configuration values: a message, not a traceback
-        parser.exit(2, f"error: {err}\n")
+        parser.exit(2, error_line(err))
+    except TrainingFailed as err:
+        parser.exit(1, error_line(err))
+    except OSError as err:
+        parser.exit(1, error_line(f"{err.strerror}: {err.filename}" if err.filename and err.strerror else err))
 
 
 if __name__ == "__main__":

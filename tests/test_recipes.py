@@ -41,7 +41,8 @@ def test_the_4v1_view_recipes_train_4v1_for_the_presets_budget_in_episodes_alike
             assert (stage.env, stage.steps, stage.start) == ("roundup-4v1", 1_600_000, None)
         with pytest.raises(ValueError, match=r"is for \['roundup-6v2', 'roundup-8v2'\], not 'roundup-3v1'"):
             recipe.check_preset("roundup-3v1")
-    assert {(r.average_from, r.view) for r in views} == {(0.0, VIEWS["as-4v1"])}  # one selection procedure for all
+    # One view and one choice for all: the final actor or the mean from half or three quarters of stage 1 on.
+    assert {r.view for r in views} == {VIEWS["as-4v1"]} and {r.average_from for r in views} <= {0.0, 0.5, 0.75}
     # The whole 8v2 budget and 6v2's give the same stage 1: one run serves both presets.
     assert plan(views[2], "roundup-6v2", 3, None)[0].key == plan(views[2], "roundup-8v2", 3, None)[0].key
 

@@ -65,8 +65,9 @@ def test_cli_enjoy_writes_files_and_refuses_to_overwrite(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "team episode reward" in out and png.exists() and gif.exists()
     before = png.read_bytes()
-    with pytest.raises(SystemExit, match="already exists"):
+    with pytest.raises(SystemExit) as exit_info:
         main(["enjoy", "random", "--png", str(png)])
+    assert exit_info.value.code == 2 and "already exists; pass --overwrite" in capsys.readouterr().err
     assert png.read_bytes() == before
 
 

@@ -76,7 +76,9 @@ def test_a_shipped_gcmsa_acts_on_its_goal_cognition(env_id):
 
 
 def test_a_missing_model_names_the_shipped_ones():
-    with pytest.raises(ValueError, match=r"no shipped model for gcmsa on roundup-9v9; shipped: "):
+    with pytest.raises(ValueError, match=r"no shipped model for ppo on roundup-3v1; shipped: "):
+        load_pretrained("ppo", "roundup-3v1")
+    with pytest.raises(ValueError, match=r"unknown env 'roundup-9v9'; allowed: \['roundup-3v1'"):
         load_pretrained("gcmsa", "roundup-9v9")
 
 

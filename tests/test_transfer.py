@@ -58,7 +58,7 @@ def test_an_actor_that_does_not_fit_is_refused_with_the_reason(tmp_path):
     other_heads = GCMSA("MlpPolicy", make_vec_env("roundup-6v2", n_envs=2, seed=0), policy_kwargs=dict(n_heads=2), **SHORT)
     with pytest.raises(ValueError, match=r"n_heads=4 \(this run: 2\)"):
         transfer_actor(other_heads, gcmsa_path)
-    with pytest.raises(ValueError, match="cannot be loaded as GCMSA"):
+    with pytest.raises(ValueError, match="MADDPGPolicy is not one of GCMSA's"):
         transfer_actor(other_heads, path)  # a MADDPG zip
     with pytest.raises(ValueError, match="does not exist"):
         transfer_actor(other_heads, tmp_path / "missing.zip")

@@ -14,6 +14,7 @@ import pytest
 import yaml
 
 from sb3_roundup import MADDPG
+from sb3_roundup.algorithms.buffer_file import load_buffer
 from sb3_roundup.cli import main
 from sb3_roundup.zoo.hyperparams import build_experiment, parse_overrides
 from sb3_roundup.zoo.models import load_for_scenario
@@ -158,7 +159,7 @@ def test_a_killed_run_resumes_in_place_without_a_seam(tmp_path):
     buffers = list((folder / "checkpoints").glob("*replay_buffer*"))
     assert [b.name for b in buffers] == [latest["replay_buffer"]]  # only the newest buffer is kept
     reloaded = MADDPG.load(folder / "checkpoints" / latest["model"])
-    reloaded.load_replay_buffer(folder / "checkpoints" / latest["replay_buffer"])
+    load_buffer(reloaded, folder / "checkpoints" / latest["replay_buffer"])  # (a .npz: arrays, no pickle)
     assert reloaded.replay_buffer.size() * reloaded.replay_buffer.n_envs >= 3600  # the pre-kill data carried on
     assert len((folder / "command.txt").read_text().splitlines()) == 2
     # Each session's logs, gzipped once a session ends (the killed one's with the next session's).
@@ -174,7 +175,7 @@ def test_a_killed_run_resumes_in_place_without_a_seam(tmp_path):
 
 
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_ctrl_c_or_sigterm_saves_the_model_and_a_checkpoint_and_exits_cleanly(tmp_path, stop):
+def test_ctrl_c_or_sigterm_saves_the_model_and_a_checkpoint_and_exits_with_the_signals_status(tmp_path, stop):
     args = ["train", "maddpg", "-n", "100000", "-f", str(tmp_path), *QUICK]
     # Ctrl-C as in a terminal, even where the test runs in the background (which ignores SIGINT,
     # and a child inherits that).
@@ -189,7 +190,7 @@ def test_ctrl_c_or_sigterm_saves_the_model_and_a_checkpoint_and_exits_cleanly(tm
     wait_for_checkpoint(folder, 600, process)
     process.send_signal(stop)
     out, err = process.communicate(timeout=120)
-    assert process.returncode == 0, err
+    assert process.returncode == 128 + stop, err  # 130 and 143, as a shell reports a run the signal stopped
     assert "interrupted at" in out
     model = MADDPG.load(folder / "roundup-3v1.zip")
     latest = yaml.safe_load((folder / "checkpoints" / "latest.yml").read_text())
@@ -301,8 +302,9 @@ def test_evaluate_enjoy_compare_and_plot_a_trained_run(tmp_path, capsys):
     out = tmp_path / "curves.png"
     main(["plot", str(tmp_path / "maddpg" / "roundup-3v1_1"), "-o", str(out)])
     assert (tmp_path / "curves_success.png").exists() and (tmp_path / "curves_team_reward.png").exists()
-    with pytest.raises(SystemExit, match="pass --overwrite"):
+    with pytest.raises(SystemExit) as stop:
         main(["plot", str(tmp_path / "maddpg" / "roundup-3v1_1"), "-o", str(out)])  # never overwritten silently
+    assert stop.value.code == 2 and "pass --overwrite" in capsys.readouterr().err
 
 
 def test_a_score_record_scores_its_model_by_content_not_by_file_time(tmp_path):

@@ -251,25 +251,29 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         """SB3's ``load``; with an env, first checks that it has the agents and observation layout the
         checkpoint was trained on, and says which differ. Policy options of earlier releases that
         this one no longer has (:attr:`retired_policy_kwargs`) are dropped where they were off, and
-        refused, with the reason, where they were on."""
-        if not isinstance(path, io.BufferedIOBase):
-            data, _, _ = load_from_zip_file(path, device="cpu", custom_objects=custom_objects)
-            policy_class = (data or {}).get("policy_class")
-            known = tuple(cls.policy_aliases.values())
-            if isinstance(policy_class, type) and known and not issubclass(policy_class, known):
-                raise ValueError(f"{path} holds a {policy_class.__name__} policy, not one of {cls.__name__}'s")
-            saved = dict((data or {}).get("policy_kwargs") or {})
-            kept = cls._current_policy_kwargs(saved, path)
-            if kept != saved:
-                custom_objects = {**(custom_objects or {}), "policy_kwargs": kept}
+        refused, with the reason, where they were on.
+
+        This reads every pickled field of the file (as SB3's ``load`` does): for a file from someone
+        else, load it with ``sb3_roundup.zoo.safe_load.load_model_file``, which unpickles nothing."""
+        start = path.tell() if isinstance(path, io.BufferedIOBase) else None
+        name = getattr(path, "name", path)  # (a file-like's name, in messages)
+        data, _, _ = load_from_zip_file(path, device="cpu", custom_objects=custom_objects)
+        if start is not None:
+            path.seek(start)  # (SB3's load reads the file-like again)
+        policy_class = (data or {}).get("policy_class")
+        known = tuple(cls.policy_aliases.values())
+        if isinstance(policy_class, type) and known and not issubclass(policy_class, known):
+            raise ValueError(f"{name} holds a {policy_class.__name__} policy, not one of {cls.__name__}'s")
+        saved = dict((data or {}).get("policy_kwargs") or {})
+        kept = cls._current_policy_kwargs(saved, name)
+        if kept != saved:
+            custom_objects = {**(custom_objects or {}), "policy_kwargs": kept}
         if env is not None:
-            if isinstance(path, io.BufferedIOBase):
-                raise ValueError("load a checkpoint from a path when passing env (the layout check reads it twice)")
             if isinstance(env, VecEnv) and data is not None and "obs_layout" in data:
                 n_agents, layout = arena_structure(env)
                 if (n_agents, layout) != (data["n_agents"], data["obs_layout"]):
                     raise ValueError(
-                        f"checkpoint {path} was trained with {data['n_agents']} agents per arena and observation layout "
+                        f"checkpoint {name} was trained with {data['n_agents']} agents per arena and observation layout "
                         f"{_describe(data['obs_layout'])}; the env has {n_agents} agents and layout {_describe(layout)}"
                     )
         model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)

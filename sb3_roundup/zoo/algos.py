@@ -54,3 +54,64 @@ def check_arguments(name: str, kwargs: dict[str, Any]) -> None:
     unknown = sorted(set(kwargs) - allowed)
     if unknown:
         raise ValueError(f"unknown hyperparameter(s) {unknown} for {name}; allowed: {sorted(allowed)}")
+
+
+#: Policy arguments the centralised algorithms set themselves from the env (a value given is overwritten).
+SET_BY_ALGORITHM = ("n_agents", "obs_layout")
+
+
+def check_policy(name: str, policy: Any, policy_kwargs: dict[str, Any] | None) -> None:
+    """Refuse a ``policy`` algorithm ``name`` does not know and ``policy_kwargs`` its policy does not take,
+    naming them and the allowed ones: the policy is built only when the model is, and a wrong keyword
+    there is a ``TypeError`` traceback after the run folder exists."""
+    cls = algo_class(name)
+    policy_class = cls.policy_aliases.get(policy) if isinstance(policy, str) else policy
+    if policy_class is None:
+        raise ValueError(f"hyperparameter policy={policy!r} is unknown for {name}; allowed: {sorted(cls.policy_aliases)}")
+    allowed = accepted_arguments(policy_class) - {"observation_space", "action_space", "lr_schedule", *SET_BY_ALGORITHM}
+    unknown = sorted(set(policy_kwargs or {}) - allowed)
+    if unknown:
+        raise ValueError(
+            f"unknown policy_kwargs key(s) {unknown} for {name}'s {policy_class.__name__}; allowed: {sorted(allowed)}"
+        )
+
+
+#: Integer hyperparameters and their least value: SB3 takes any number and fails only once training
+#: reaches them (a negative batch_size at the first update, after the run folder was made).
+INTEGER_LEAST = {
+    "batch_size": 1,
+    "buffer_size": 1,
+    "learning_starts": 0,
+    "gradient_steps": -1,  # (-1: as many updates as agent-steps collected)
+    "n_steps": 1,
+    "n_epochs": 1,
+    "policy_delay": 1,
+    "stats_window_size": 1,
+}
+#: Hyperparameters that are fractions, in [0, 1].
+FRACTIONS = ("gamma", "tau", "gae_lambda")
+#: Units of ``train_freq: [n, unit]``.
+TRAIN_FREQ_UNITS = ("step", "episode")
+
+
+def check_values(kwargs: dict[str, Any]) -> None:
+    """Refuse hyperparameter values that SB3 accepts at construction and fails on mid-run, in one line
+    naming the key, the value and what is allowed. Whole floats (``buffer_size: 1e6``) become integers, in place."""
+    for key, least in INTEGER_LEAST.items():
+        value = kwargs.get(key)
+        if isinstance(value, float) and value.is_integer():
+            kwargs[key] = value = int(value)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < least):
+            raise ValueError(f"hyperparameter {key}={value!r} is invalid: must be an integer >= {least}")
+    for key in FRACTIONS:
+        value = kwargs.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1):
+            raise ValueError(f"hyperparameter {key}={value!r} is invalid: must be a number from 0 to 1")
+    if "train_freq" in kwargs:
+        value = kwargs["train_freq"]
+        count, unit = value if isinstance(value, (tuple, list)) and len(value) == 2 else (value, "step")
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1 or unit not in TRAIN_FREQ_UNITS:
+            raise ValueError(
+                f"hyperparameter train_freq={value!r} is invalid: must be an integer >= 1, or [n, unit] with unit in "
+                f"{list(TRAIN_FREQ_UNITS)}"
+            )

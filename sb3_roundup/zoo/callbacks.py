@@ -15,6 +15,7 @@ import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_roundup.algorithms.buffer_file import save_buffer
 from sb3_roundup.atomic import atomic_file
 from sb3_roundup.env.config import make_config
 from sb3_roundup.env.views import ReductionView
@@ -183,7 +184,7 @@ class ResumableCheckpoint(BaseCallback):
         entry: dict[str, Any] = {"timesteps": int(steps), "model": f"rl_model_{name}.zip", "replay_buffer": None}
         save_model(self.model, self.folder / entry["model"])
         if self.save_replay_buffer and hasattr(self.model, "replay_buffer"):
-            entry["replay_buffer"] = f"rl_model_replay_buffer_{name}.pkl"
+            entry["replay_buffer"] = f"rl_model_replay_buffer_{name}.npz"
             save_replay_buffer(self.model, self.folder / entry["replay_buffer"])
         if self.on_save is not None:
             self.on_save(int(steps))
@@ -203,9 +204,9 @@ def save_model(model: BaseAlgorithm, path: Path) -> None:
 
 
 def save_replay_buffer(model: BaseAlgorithm, path: Path) -> None:
-    """``model.save_replay_buffer(path)``, atomically for every algorithm."""
-    with atomic_file(path, "pkl") as file:
-        model.save_replay_buffer(file)
+    """The model's replay buffer as arrays (``.npz``, :mod:`sb3_roundup.algorithms.buffer_file`: no pickle),
+    atomically, for every off-policy algorithm."""
+    save_buffer(model.replay_buffer, path)
 
 
 def read_latest(folder: Path) -> dict[str, Any] | None:

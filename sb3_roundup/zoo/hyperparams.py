@@ -16,8 +16,9 @@ block is laid over::
 
 The zoo's own keys (:data:`ZOO_KEYS`) say how to build and run the experiment; every other key is a
 keyword argument of the algorithm and is checked against what that algorithm accepts. ``policy_kwargs``
-is a mapping, or (rl-zoo's way) a ``dict(...)`` string evaluated in a namespace holding only ``dict``,
-``nn`` and ``th``. ``view`` names a view of :data:`~sb3_roundup.env.views.VIEWS` or gives its fields:
+is a mapping, or (rl-zoo's way) a ``dict(...)`` string, read as data (:mod:`sb3_roundup.zoo.literals`:
+literals, lists, ``dict(key=value)`` and a short list of names such as ``nn.ReLU``), never evaluated.
+``view`` names a view of :data:`~sb3_roundup.env.views.VIEWS` or gives its fields:
 the run's policy then sees every observation through it (``ViewedVecEnv``).
 """
 
@@ -30,14 +31,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch as th
 import yaml
 from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
-from torch import nn
 
 from sb3_roundup.env.config import SCENARIOS, make_config
 from sb3_roundup.env.views import ReductionView, parse_view
-from sb3_roundup.zoo.algos import OFF_POLICY, check_arguments
+from sb3_roundup.zoo.algos import OFF_POLICY, check_arguments, check_policy, check_values
+from sb3_roundup.zoo.literals import parse_policy_kwargs
 from sb3_roundup.zoo.paths import zoo_data
 
 #: Keys of a hyperparameter block that the zoo consumes itself rather than passing to the algorithm.
@@ -46,7 +46,6 @@ ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "noise_type", "nois
 NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 #: Argument values that may be written as schedules (``lin_<start>``).
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
-_EVAL_NAMESPACE = {"__builtins__": {}, "dict": dict, "nn": nn, "th": th}
 
 
 @dataclass
@@ -140,12 +139,10 @@ def _schedule(key: str, value: Any) -> Any:
 
 
 def policy_kwargs_value(value: Any) -> dict[str, Any]:
-    """A block's ``policy_kwargs`` as a dict: a mapping as it is, a ``dict(...)`` string evaluated."""
+    """A block's ``policy_kwargs`` as a dict: a mapping as it is, a ``dict(...)`` string parsed as data
+    (:func:`~sb3_roundup.zoo.literals.parse_policy_kwargs`: a file or run folder from someone else runs nothing)."""
     if isinstance(value, str):
-        try:
-            value = eval(value, _EVAL_NAMESPACE)  # noqa: S307 - the user's own file, a namespace without builtins
-        except Exception as err:  # noqa: BLE001 - any mistake in the expression is the user's to fix
-            raise ValueError(f"hyperparameter policy_kwargs={value!r} cannot be evaluated: {err}") from None
+        value = parse_policy_kwargs(value)
     if not isinstance(value, dict):
         raise ValueError(f"hyperparameter policy_kwargs must be a dict or a 'dict(...)' string, got {value!r}")
     return dict(value)
@@ -186,6 +183,8 @@ def build_experiment(
     if noise is not None:
         kwargs["action_noise"] = noise
     check_arguments(algo, kwargs)
+    check_values(kwargs)  # (values SB3 takes and fails on mid-run, and policy kwargs the policy
+    check_policy(algo, experiment.policy, kwargs.get("policy_kwargs"))  # does not take: before any run folder)
     experiment.algo_kwargs = kwargs
     return experiment
 

@@ -1,5 +1,7 @@
 """Finding a trained model (shipped, or in a run folder) and loading it for a scenario, possibly through an
-observation view (``sb3_roundup.env.views``), with clear errors."""
+observation view (``sb3_roundup.env.views``), with clear errors. Every model the package reads goes through
+:func:`load_saved`, which reads it as data (:mod:`sb3_roundup.zoo.safe_load`): a file from someone else runs
+no code."""
 
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from sb3_roundup.evaluation import JointPolicy, model_policy, viewed_policy
 from sb3_roundup.zoo.algos import algo_class
 from sb3_roundup.zoo.paths import shipped_model_path
 from sb3_roundup.zoo.runs import run_folders
+from sb3_roundup.zoo.safe_load import ModelFileError, load_model_file
 
 
 def find_model(
@@ -59,15 +62,25 @@ def find_model(
 
 
 def load_saved(
-    cls: type[BaseAlgorithm], path: Path, what: str, env: VecEnv | None = None, device: str = "cpu", **overrides: Any
+    cls: type[BaseAlgorithm],
+    path: Path,
+    what: str,
+    env: VecEnv | None = None,
+    device: str = "cpu",
+    hyperparams: dict[str, Any] | None = None,
+    **overrides: Any,
 ) -> BaseAlgorithm:
-    """``cls.load(path, env, **overrides)``, with one clear error (naming ``what``, e.g. "model") for a
-    missing file or one that is not a ``cls`` model; with an env, a ``ValueError`` (the env does not
-    fit the model, which the load says itself) passes as it is."""
+    """Load ``path`` as a ``cls`` model as data (:func:`~sb3_roundup.zoo.safe_load.load_model_file`: nothing
+    in the file is unpickled), with ``overrides`` laid over its saved arguments, and one clear error
+    (naming ``what``, e.g. "model") for a missing file, one the safe loader will not read, or one that
+    is not a ``cls`` model; with an env, a ``ValueError`` (the env does not fit the model, which the
+    load says itself) passes as it is. ``hyperparams``: the run's, for a model that continues training."""
     if not path.exists():
         raise ValueError(f"{what} {path} does not exist")
     try:
-        return cls.load(path, env=env, device=device, **overrides)
+        return load_model_file(cls, path, env=env, device=device, hyperparams=hyperparams, what=what, **overrides)
+    except ModelFileError:
+        raise
     except ValueError as err:
         if env is not None:
             raise

@@ -18,30 +18,41 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_roundup.atomic import atomic_file
-from sb3_roundup.env.config import make_config
+from sb3_roundup.env.config import SCENARIOS, make_config
 from sb3_roundup.env.views import ViewedVecEnv, parse_view, view_name
 from sb3_roundup.evaluation import run_episodes
 from sb3_roundup.protocol import LEGACY_CARD_SEED, LEGACY_HELDOUT_SEED, MIN_SEEDS, TEST_SEED, VALIDATION_SEED
 from sb3_roundup.zoo.algos import algo_class
-from sb3_roundup.zoo.models import load_for_scenario, play_policy
+from sb3_roundup.zoo.models import load_for_scenario, load_saved, play_policy
 from sb3_roundup.zoo.paths import shipped_evaluation, shipped_model_path, shipped_models, shipped_view, zoo_data
 from sb3_roundup.zoo.plotting import learning_curve, plot_curves
 from sb3_roundup.zoo.runs import file_digest, read_sessions, run_args
 
 
 def load_pretrained(algo: str, env_id: str, **load_kwargs: Any) -> BaseAlgorithm:
-    """Load the shipped model of ``algo`` on ``env_id``, e.g. ``load_pretrained("gcmsa", "roundup-3v1")``.
+    """Load the shipped model of ``algo`` on ``env_id``, e.g. ``load_pretrained("gcmsa", "roundup-3v1")``,
+    as data (:mod:`sb3_roundup.zoo.safe_load`: nothing in the file is unpickled).
 
-    :param load_kwargs: passed to the algorithm's ``load`` (``env``, ``device``, ...). A model shipped
-        with a view (:func:`~sb3_roundup.zoo.paths.shipped_view`) gets an ``env`` of ``env_id``
+    :param algo: an algorithm of ``ALGOS``; ``env_id`` a preset of ``SCENARIOS`` (nothing else: they
+        name a folder of the zoo).
+    :param load_kwargs: ``env``, ``device`` (default ``"auto"``), and saved arguments to override. A model
+        shipped with a view (:func:`~sb3_roundup.zoo.paths.shipped_view`) gets an ``env`` of ``env_id``
         wrapped in that view (``ViewedVecEnv``), so that it sees the observations it plays on.
-    :raises ValueError: if no such model is shipped (the message lists the shipped ones).
+    :raises ValueError: for an unknown algorithm or preset, or if no such model is shipped (the
+        message lists the shipped ones).
     """
+    cls = algo_class(algo)
+    if env_id not in SCENARIOS:
+        raise ValueError(f"unknown env {env_id!r}; allowed: {sorted(SCENARIOS)}")
+    if "custom_objects" in load_kwargs:
+        raise ValueError("load_pretrained reads models as data and takes no custom_objects (SB3's load takes them)")
+    path = shipped_model_path(algo, env_id)
     view = parse_view(shipped_view(algo, env_id))
-    env = load_kwargs.get("env")
+    env = load_kwargs.pop("env", None)
     if view is not None and isinstance(env, VecEnv) and not isinstance(env, ViewedVecEnv):
-        load_kwargs["env"] = ViewedVecEnv(env, view)
-    return algo_class(algo).load(shipped_model_path(algo, env_id), **load_kwargs)
+        env = ViewedVecEnv(env, view)
+    device = load_kwargs.pop("device", "auto")
+    return load_saved(cls, path, "shipped model", env=env, device=device, **load_kwargs)
 
 
 def ship(
