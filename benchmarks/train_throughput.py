@@ -1,6 +1,7 @@
 """Training throughput: agent-steps per second of wall time, updates included, for GCMSA, MADDPG
 and SB3's TD3 on roundup-3v1 (native view, 8 arenas), all in one run, where GCMSA's update time
-goes, and how GCMSA's and MADDPG's costs grow from 3 to 8 UAVs (the four presets). Writes the
+goes (ms per update by phase, FLOPs per update and the share of the machine's matmul rate they
+reach), and how GCMSA's and MADDPG's costs grow from 3 to 8 UAVs (the four presets). Writes the
 tables into ``BENCHMARKS.md`` between the ``train-throughput`` markers.
 
 The algorithms are timed in turns, a slice of each per round, so that a change in the machine's
@@ -28,9 +29,10 @@ from report import footer, publish, table
 from stable_baselines3 import TD3
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import VecMonitor
+from torch.utils.flop_counter import FlopCounterMode
 
 from sb3_roundup import GCMSA, MADDPG, make_vec_env
-from sb3_roundup.algorithms.base import frozen
+from sb3_roundup.algorithms.base import frozen, polyak_update
 from sb3_roundup.env.config import SCENARIOS
 from sb3_roundup.policies.attention import folding
 from sb3_roundup.zoo.algos import algo_class
@@ -117,35 +119,76 @@ def scaling(rounds: int, updates: int) -> list[list[str]]:
     return rows
 
 
-def gcmsa_breakdown(repeats: int) -> dict[str, float]:
-    """Milliseconds per gradient step in each phase of GCMSA's update (actor phase every policy_delay steps)."""
-    model = warmed_up("GCMSA", 8)
-    logs: dict[str, list[float]] = defaultdict(list)
-    phases = defaultdict(float)
+def breakdown(name: str, repeats: int) -> dict[str, float]:
+    """Milliseconds per gradient step in each phase of ``name``'s update, as ``train()`` runs it
+    (the actor's phases every ``policy_delay`` steps, so they are averaged over all steps)."""
+    model = warmed_up(name, 8)
+    logs: dict[str, list] = defaultdict(list)
+    phases: dict[str, float] = defaultdict(float)
+    model.policy.set_training_mode(True)
     with folding(model._attentions):  # as train() does
-        for _ in range(repeats):
+        for step in range(repeats):
             t0 = time.perf_counter()
             data = model.replay_buffer.sample(SHARED["batch_size"])
             t1 = time.perf_counter()
             target = model._td_target(data)
             t2 = time.perf_counter()
+            model._td_target = lambda _, target=target: target  # (the critic loss reuses the target timed above)
             critic_loss, critic_output = model._critic_loss(data, logs)
+            del model._td_target
             t3 = time.perf_counter()
             model._optimise(model.critic, critic_loss)
-            t4 = time.perf_counter()
-            with frozen(model.critic):
-                actor_loss = model._actor_loss(data, critic_output, logs)
-                t5 = time.perf_counter()
-                model._optimise(model.actor, actor_loss)
-            t6 = time.perf_counter()
-            del target
+            t4 = t5 = t6 = time.perf_counter()
+            if step % model.policy_delay == 0:
+                with frozen(model.critic):
+                    actor_loss = model._actor_loss(data, critic_output, logs)
+                    t5 = time.perf_counter()
+                    model._optimise(model.actor, actor_loss)
+                polyak_update(model.critic.parameters(), model.critic_target.parameters(), model.tau)
+                polyak_update(model.actor.parameters(), model.actor_target.parameters(), model.tau)
+                t6 = time.perf_counter()
             phases["sample joint batch"] += t1 - t0
             phases["TD target (target actor + target critic)"] += t2 - t1
-            phases["critic losses (includes a second TD target)"] += t3 - t2
-            phases["critic backward + Adam"] += t4 - t3
-            phases["actor losses (actor, one-pass Q_i, KLs; every 2nd step)"] += t5 - t4
-            phases["actor backward + Adam (every 2nd step)"] += t6 - t5
+            phases["critic forward and losses"] += t3 - t2
+            phases["critic backward + clip + Adam"] += t4 - t3
+            phases["actor forward and losses (Q_i under mu(o_i))"] += t5 - t4
+            phases["actor backward + clip + Adam, target updates"] += t6 - t5
     return {k: v * 1000 / repeats for k, v in phases.items()}
+
+
+def matmul_rate(seconds: float = 1.0, size: int = 512) -> float:
+    """The machine's float32 matrix product rate in GFLOP/s: ``size`` x ``size`` products in a loop
+    for about ``seconds``, on the current torch threads; the yardstick for an update's share."""
+    a, b = th.randn(size, size), th.randn(size, size)
+    out = th.empty(size, size)
+    th.mm(a, b, out=out)
+    count, start = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - start) < seconds:
+        th.mm(a, b, out=out)
+        count += 1
+    return 2 * size**3 * count / elapsed / 1e9
+
+
+def update_cost(name: str, updates: int) -> tuple[float, float]:
+    """``name``'s FLOPs per gradient step (counted by ``FlopCounterMode`` over two steps, one with the
+    actor's) and its milliseconds per step over ``updates`` steps, both at batch 256 arenas."""
+    model = warmed_up(name, 8)
+    with FlopCounterMode(display=False) as counter:
+        model.train(2, SHARED["batch_size"])
+    start = time.perf_counter()
+    model.train(updates, SHARED["batch_size"])
+    return counter.get_total_flops() / 2, (time.perf_counter() - start) * 1000 / updates
+
+
+def arithmetic_rows(updates: int) -> tuple[float, list[list[str]]]:
+    """The matmul rate, and per algorithm: MFLOP per update, ms per update, GFLOP/s reached, share."""
+    rate = matmul_rate()
+    rows = []
+    for name in ("GCMSA", "MADDPG"):
+        flops, ms = update_cost(name, updates)
+        reached = flops / ms / 1e6
+        rows.append([name, f"{flops / 1e6:.0f}", f"{ms:.1f}", f"{reached:.1f}", f"{reached / rate:.0%}"])
+    return rate, rows
 
 
 def main() -> None:
@@ -181,8 +224,9 @@ def main() -> None:
         for name, (_, experiment) in recipes.items()
     ]
     del recipes
-    print("GCMSA's update by phase ...", file=sys.stderr)
-    phases = gcmsa_breakdown(20 if args.quick else 100)
+    print("the updates by phase, their FLOPs and the matmul rate ...", file=sys.stderr)
+    phases = {name: breakdown(name, 20 if args.quick else 100) for name in ("GCMSA", "MADDPG")}
+    rate, arithmetic = arithmetic_rows(20 if args.quick else 100)
     print("3 to 8 UAVs ...", file=sys.stderr)
     grows = scaling(2 if args.quick else args.rounds, 20 if args.quick else 100)
 
@@ -203,8 +247,17 @@ def main() -> None:
     ]
     header = ["recipe", "arenas", "batch", "agent-steps/s", "cost per agent-step vs MADDPG", "1.2M agent-steps at this rate"]
     lines += table(header, recipe_rows)
-    lines += ["", "GCMSA's update, ms per gradient step by phase (batch 256 arenas x 3 agents):", ""]
-    lines += table(["phase", "ms"], [[name, f"{ms:.2f}"] for name, ms in phases.items()])
+    lines += ["", "The update, ms per gradient step by phase (batch 256 arenas x 3 agents):", ""]
+    rows = [[phase, *(f"{phases[name][phase]:.2f}" for name in phases)] for phase in phases["GCMSA"]]
+    lines += table(["phase", *(f"{name} ms" for name in phases)], rows)
+    lines += [
+        "",
+        "Arithmetic per update (FLOPs counted by `torch.utils.flop_counter.FlopCounterMode`, batch 256 arenas) "
+        f"against this machine's float32 512x512 matmul rate on {th.get_num_threads()} thread(s), {rate:.0f} GFLOP/s:",
+        "",
+    ]
+    header = ["algorithm", "MFLOP per update", "ms per update", "GFLOP/s reached", "share of the matmul rate"]
+    lines += table(header, arithmetic)
     lines += [
         "",
         "From 3 to 8 UAVs: the default networks on each preset, 8 arenas, batch 256 arenas, one gradient "

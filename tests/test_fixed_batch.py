@@ -58,7 +58,7 @@ def losses_and_gradients(name: str) -> dict[str, float]:
     actor_loss = model._actor_loss(data, critic_output, logs)
     actor_loss.backward()
     numbers = {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item()}
-    numbers |= {key: values[0] for key, values in sorted(logs.items())}
+    numbers |= {key: float(values[0]) for key, values in sorted(logs.items())}
     return numbers | {"critic_grad_norm": _grad_norm(model.critic), "actor_grad_norm": _grad_norm(model.actor)}
 
 

@@ -43,6 +43,10 @@ from sb3_roundup.policies.base import ActorOutput, CentralisedPolicy, CriticOutp
 
 SelfCentralised = TypeVar("SelfCentralised", bound="CentralisedOffPolicyAlgorithm")
 
+#: What the losses log during one ``train()`` call, by key: detached 0-d tensors (or numbers), read
+#: as numbers once at the end of the call, so that an update makes no device-to-host round trip.
+Logs = dict[str, list[th.Tensor | float]]
+
 
 @th.no_grad()
 def polyak_update(params: Iterable[th.Tensor], target_params: Iterable[th.Tensor], tau: float) -> None:
@@ -351,7 +355,7 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
     def train(self, gradient_steps: int, batch_size: int = 256) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
-        logs: dict[str, list[float]] = defaultdict(list)
+        logs: Logs = defaultdict(list)
         with folding(self._attentions):  # (acting is left on the general path)
             for _ in range(gradient_steps):
                 self._n_updates += 1
@@ -359,7 +363,7 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
 
                 critic_loss, critic_output = self._critic_loss(data, logs)
                 self._optimise(self.critic, critic_loss)
-                logs["critic_loss"].append(critic_loss.item())
+                logs["critic_loss"].append(critic_loss.detach())
 
                 if self._n_updates <= self.critic_warmup:  # only the critic learns, under a transferred actor
                     polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
@@ -367,13 +371,13 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
                     with frozen(self.critic):
                         actor_loss = self._actor_loss(data, critic_output, logs)
                         self._optimise(self.actor, actor_loss)
-                    logs["actor_loss"].append(actor_loss.item())
+                    logs["actor_loss"].append(actor_loss.detach())
                     polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
                     polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        for key, values in logs.items():
-            self.logger.record(f"train/{key}", float(np.mean(values)))
+        for key, mean in _means(logs).items():
+            self.logger.record(f"train/{key}", mean)
 
     def _optimise(self, net: th.nn.Module, loss: th.Tensor) -> None:
         net.optimizer.zero_grad()
@@ -396,32 +400,30 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
             discount = self.gamma if data.discounts is None else data.discounts
             return data.rewards + (1 - data.dones) * discount * next_q
 
-    def _critic_loss(self, data: JointReplayBufferSamples, logs: dict[str, list[float]]) -> tuple[th.Tensor, CriticOutput]:
+    def _critic_loss(self, data: JointReplayBufferSamples, logs: Logs) -> tuple[th.Tensor, CriticOutput]:
         """The critic's loss on a batch, and its output (which the actor loss may reuse, detached)."""
         target = self._td_target(data)
         output = self.critic(data.observations, data.actions)
         td_loss = sum(F.mse_loss(q, target) for q in output.q_values)
         assert isinstance(td_loss, th.Tensor)
-        logs["td_loss"].append(td_loss.item())
-        logs["q_values"].append(output.q_values[0].mean().item())
+        logs["td_loss"].append(td_loss.detach())
+        logs["q_values"].append(output.q_values[0].detach().mean())
         if output.attention_weights is not None and self._unlogged("critic_attention_entropy", logs):
-            entropies = [attention_entropy(weights).item() for weights in output.attention_weights]
-            logs["critic_attention_entropy"].append(float(np.mean(entropies)))
+            entropies = [attention_entropy(weights) for weights in output.attention_weights]
+            logs["critic_attention_entropy"].append(th.stack(entropies).mean())
         return td_loss + self._extra_critic_loss(data, output, logs), output
 
-    def _actor_loss(
-        self, data: JointReplayBufferSamples, critic_output: CriticOutput, logs: dict[str, list[float]]
-    ) -> th.Tensor:
+    def _actor_loss(self, data: JointReplayBufferSamples, critic_output: CriticOutput, logs: Logs) -> th.Tensor:
         own = self.actor(data.observations)
         q_own = self.critic.q_with_own_action(data.observations, data.actions, own.actions)
         pg_loss = -q_own.mean()
-        logs["pg_loss"].append(pg_loss.item())
+        logs["pg_loss"].append(pg_loss.detach())
         if own.attention_weights is not None and self._unlogged("attention_entropy", logs):
-            logs["attention_entropy"].append(attention_entropy(own.attention_weights).item())
+            logs["attention_entropy"].append(attention_entropy(own.attention_weights))
         loss = pg_loss + self._extra_actor_loss(data, own, critic_output, logs)
         return loss if self.anchor_actor is None else loss + self._anchor_loss(data, own, logs)
 
-    def _unlogged(self, key: str, logs: dict[str, list[float]]) -> bool:
+    def _unlogged(self, key: str, logs: Logs) -> bool:
         """Whether ``train/{key}`` has no value yet in the logs' current row, nor in this ``train()``
         call's ``logs``. Diagnostics that no loss needs (attention entropies, latent spread) are
         computed only then, once per row: SB3's logger keeps one value per key until it dumps the
@@ -429,7 +431,7 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         logger = getattr(self, "_logger", None)  # none before learn() sets it up
         return key not in logs and (logger is None or f"train/{key}" not in logger.name_to_value)
 
-    def _anchor_loss(self, data: JointReplayBufferSamples, own: ActorOutput, logs: dict[str, list[float]]) -> th.Tensor:
+    def _anchor_loss(self, data: JointReplayBufferSamples, own: ActorOutput, logs: Logs) -> th.Tensor:
         """``actor_anchor`` (decayed) times the mean squared distance from the starting actor's actions."""
         assert self.anchor_actor is not None, "the anchor exists only with actor_anchor > 0"
         weight = self.actor_anchor
@@ -441,18 +443,23 @@ class CentralisedOffPolicyAlgorithm(OffPolicyAlgorithm):
         with th.no_grad():
             anchored = self.anchor_actor(data.observations, extras=False).actions
         distance = F.mse_loss(own.actions, anchored)
-        logs["anchor_loss"].append(distance.item())
+        logs["anchor_loss"].append(distance.detach())
         return weight * distance
 
-    def _extra_critic_loss(
-        self, data: JointReplayBufferSamples, output: CriticOutput, logs: dict[str, list[float]]
-    ) -> th.Tensor:
+    def _extra_critic_loss(self, data: JointReplayBufferSamples, output: CriticOutput, logs: Logs) -> th.Tensor:
         return th.zeros((), device=self.device)
 
     def _extra_actor_loss(
-        self, data: JointReplayBufferSamples, own: ActorOutput, critic_output: CriticOutput, logs: dict[str, list[float]]
+        self, data: JointReplayBufferSamples, own: ActorOutput, critic_output: CriticOutput, logs: Logs
     ) -> th.Tensor:
         return th.zeros((), device=self.device)
+
+
+def _means(logs: Logs) -> dict[str, float]:
+    """Each key's mean over the call's updates, in double precision (as ``np.mean`` of the numbers),
+    read back from the device in one transfer."""
+    means = [th.stack([th.as_tensor(v, dtype=th.float64) for v in values]).mean() for values in logs.values()]
+    return dict(zip(logs, th.stack(means).tolist(), strict=True)) if means else {}
 
 
 def _describe(layout: ObservationLayout) -> str:

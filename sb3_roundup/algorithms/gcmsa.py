@@ -7,7 +7,7 @@ from typing import Any, ClassVar
 import torch as th
 from stable_baselines3.common.policies import BasePolicy
 
-from sb3_roundup.algorithms.base import CentralisedOffPolicyAlgorithm
+from sb3_roundup.algorithms.base import CentralisedOffPolicyAlgorithm, Logs
 from sb3_roundup.algorithms.joint_buffer import JointReplayBufferSamples
 from sb3_roundup.policies.base import ActorOutput, CriticOutput
 from sb3_roundup.policies.distributions import kl_divergence, pairwise_kl
@@ -86,24 +86,22 @@ class GCMSA(CentralisedOffPolicyAlgorithm):
         self.alpha, self.lambda_scd, self.beta = alpha, lambda_scd, beta
         super().__init__(policy, env, _init_setup_model=_init_setup_model, **kwargs)
 
-    def _extra_critic_loss(
-        self, data: JointReplayBufferSamples, output: CriticOutput, logs: dict[str, list[float]]
-    ) -> th.Tensor:
+    def _extra_critic_loss(self, data: JointReplayBufferSamples, output: CriticOutput, logs: Logs) -> th.Tensor:
         assert output.cognition is not None
         tcd = pairwise_kl(output.cognition).mean()
-        logs["tcd_loss"].append(tcd.item())
+        logs["tcd_loss"].append(tcd.detach())
         if self._unlogged("latent_spread", logs):
-            logs["latent_spread"].append(output.cognition.mean.std(dim=0).mean().item())
+            logs["latent_spread"].append(output.cognition.mean.detach().std(dim=0).mean())
         return self.alpha * tcd
 
     def _extra_actor_loss(
-        self, data: JointReplayBufferSamples, own: ActorOutput, critic_output: CriticOutput, logs: dict[str, list[float]]
+        self, data: JointReplayBufferSamples, own: ActorOutput, critic_output: CriticOutput, logs: Logs
     ) -> th.Tensor:
         assert own.cognition is not None and critic_output.cognition is not None
         # stop_grad: SCD pulls the local cognition towards the global one, never the global towards it.
         # The global cognition is the critic loss's, on the same batch, just before the critic's step.
         scd = kl_divergence(own.cognition, critic_output.cognition.detach()).mean()
         local_tcd = pairwise_kl(own.cognition).mean()
-        logs["scd_loss"].append(scd.item())
-        logs["local_tcd_loss"].append(local_tcd.item())
+        logs["scd_loss"].append(scd.detach())
+        logs["local_tcd_loss"].append(local_tcd.detach())
         return self.lambda_scd * scd + self.beta * local_tcd

@@ -31,6 +31,7 @@ from __future__ import annotations
 from typing import Any
 
 import torch as th
+import torch.nn.functional as F
 from torch import nn
 
 from sb3_roundup.env.observation import ObservationLayout
@@ -125,6 +126,18 @@ class CriticTrunk(nn.Module):
         """Each agent's (o_k, a_k) encoding ``(B, N, d)``."""
         return self.agent_encoder(th.cat([obs, actions], dim=-1))
 
+    def encode_twice(self, obs: th.Tensor, stored: th.Tensor, own: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """:meth:`encode` under two sets of actions on the same observations, to rounding.
+
+        The first layer is split, W [o; a] + b = (W_o o + b) + W_a a: the observations' share is
+        computed once for both, and a backward pass into ``own`` computes the gradient of the
+        actions' columns alone, not of the whole input.
+        """
+        first, hidden_and_out = self.agent_encoder[0][0], self.agent_encoder[0][1:]
+        w_obs, w_act = first.weight.split([obs.shape[-1], stored.shape[-1]], dim=1)
+        shared = F.linear(obs, w_obs, first.bias)
+        return tuple(self.agent_encoder[1](hidden_and_out(shared + F.linear(a, w_act))) for a in (stored, own))  # type: ignore[return-value]
+
     def forward(self, obs: th.Tensor, queries: th.Tensor, peers: th.Tensor) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor]]:
         """``[e_i, context over the other agents, context over the targets]`` ``(B, N, 3d)`` and the two
         attentions' weights; agent i's query is ``queries[:, i]``, the agents it attends to ``peers[:, k != i]``."""
@@ -180,7 +193,7 @@ class GCMSACritic(nn.Module):
         mu(o_i) while attending over the others' encodings under their stored actions: one pass
         instead of N.
         """
-        stored, own = self.trunk.encode(obs, buffer_actions), self.trunk.encode(obs, own_actions)
+        stored, own = self.trunk.encode_twice(obs, buffer_actions, own_actions)
         features = self.trunk(obs, own, stored)[0]
         return self.q_heads[0](self._q_input(features, self.cognition(features).mean, own_actions))
 
