@@ -39,6 +39,7 @@ from sb3_roundup.env.views import ReductionView, parse_view
 from sb3_roundup.zoo.algos import OFF_POLICY, check_arguments, check_policy, check_values
 from sb3_roundup.zoo.literals import parse_policy_kwargs
 from sb3_roundup.zoo.paths import zoo_data
+from sb3_roundup.zoo.yaml_io import read_mapping
 
 #: Keys of a hyperparameter block that the zoo consumes itself rather than passing to the algorithm.
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "env_kwargs", "noise_type", "noise_std", "view")
@@ -80,11 +81,8 @@ def load_block(algo: str, env_id: str, folder: str | Path | None = None) -> dict
     path = hyperparams_path(algo, folder)
     if not path.exists():
         raise ValueError(f"no hyperparameter file {path} for algorithm {algo!r}")
-    try:
-        blocks = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as err:
-        raise ValueError(f"{path} is not valid YAML: {err}") from None
-    if not isinstance(blocks, dict) or not all(isinstance(v, dict) for v in blocks.values()):
+    blocks = read_mapping(path, str(path), "of env ids (or 'default') to blocks of key: value", empty={})
+    if not all(isinstance(v, dict) for v in blocks.values()):
         raise ValueError(f"{path} must map env ids (or 'default') to blocks of key: value")
     unknown = sorted(set(blocks) - set(SCENARIOS) - {"default"})
     if unknown:

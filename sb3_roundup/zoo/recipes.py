@@ -34,13 +34,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from sb3_roundup.env.config import SCENARIOS, make_config
 from sb3_roundup.env.views import ReductionView, parse_view
 from sb3_roundup.zoo.algos import ALGOS, check_arguments
 from sb3_roundup.zoo.hyperparams import ZOO_KEYS, build_experiment
 from sb3_roundup.zoo.paths import zoo_data
+from sb3_roundup.zoo.yaml_io import read_mapping
 
 KINDS = ("trained", "controller")
 #: The controllers a ``kind: controller`` recipe names (its file's name).
@@ -134,12 +133,7 @@ def recipes_folder() -> Path:
 def load_recipe(path: str | Path) -> Recipe:
     """Read and check ``<name>.yml``; every mistake is a ``ValueError`` naming the file and the key."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as err:
-        raise ValueError(f"{path} is not valid YAML: {' '.join(str(err).split())}") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"{path} must be a mapping of {list(TOP_KEYS)}")
+    data = read_mapping(path, str(path), f"of {list(TOP_KEYS)}")
 
     def bad(key: str, value: Any, allowed: str) -> ValueError:
         return ValueError(f"{path}: {key}={value!r} is invalid; allowed: {allowed}")

@@ -60,6 +60,7 @@ from sb3_roundup.zoo.models import load_saved
 from sb3_roundup.zoo.runs import read_sessions, resolved_config, run_folders, run_start, start_reference, write_key
 from sb3_roundup.zoo.training_log import TrainingLogCallback
 from sb3_roundup.zoo.transfer import transfer_actor
+from sb3_roundup.zoo.yaml_io import read_mapping
 
 
 @dataclass
@@ -385,29 +386,11 @@ def resume(run_folder: str | Path, algo: str | None = None, env_id: str | None =
     return folder
 
 
-def _yaml_problem(err: yaml.YAMLError) -> str:
-    """A YAML error in one line (PyYAML's own message spans several)."""
-    mark = getattr(err, "problem_mark", None)
-    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-    return f"{getattr(err, 'problem', None) or type(err).__name__}{where}"
-
-
-def _yaml_mapping(path: Path, where: str, holding: str) -> dict[str, Any]:
-    """``path`` read as a YAML mapping; bad YAML or another type is a ``ValueError`` starting with ``where``."""
-    try:
-        value = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as err:
-        raise ValueError(f"{where} is not valid YAML ({_yaml_problem(err)})") from None
-    if not isinstance(value, dict):
-        raise ValueError(f"{where} must be a mapping {holding}, got {type(value).__name__}")
-    return value
-
-
 def _stored_args(path: Path) -> tuple[TrainArgs, int]:
     """A run's ``<env>/args.yml`` as :class:`TrainArgs` and the run's ``n_timesteps``, checked: a file that
     is not YAML, lacks a key ``train`` writes or has one it does not is a ``ValueError`` naming the keys."""
     where = f"cannot resume: {path}"
-    stored = _yaml_mapping(path, where, "of train's arguments")
+    stored = read_mapping(path, where, "of train's arguments")
     fields = dataclasses.fields(TrainArgs)
     allowed = {f.name for f in fields} | {"n_timesteps"}
     unknown = sorted(set(map(str, stored)) - allowed)
@@ -436,7 +419,7 @@ def _checkpoint_to_resume(checkpoints: Path) -> dict[str, Any]:
     where = f"cannot resume: {path}"
     if not path.exists():
         raise ValueError(f"--resume {checkpoints.parent}: the run has no checkpoint yet (checkpoints/latest.yml)")
-    latest = _yaml_mapping(path, where, "with timesteps, model and replay_buffer")
+    latest = read_mapping(path, where, "with timesteps, model and replay_buffer")
     steps = latest.get("timesteps")
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
         raise ValueError(f"{where}: timesteps={steps!r} is invalid: must be the checkpoint's step count, an integer >= 0")
