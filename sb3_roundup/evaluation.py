@@ -11,10 +11,6 @@ import numpy as np
 from sb3_roundup.env.config import RoundupConfig, make_config
 from sb3_roundup.env.core import RoundupCore
 
-#: Held-out episode k (``sb3-roundup evaluate``'s default, every ``compare``) is seeded with HELDOUT_SEED + k:
-#: apart from the training arenas (seed + k) and the training-time evaluations (``EVAL_SEED`` + k).
-HELDOUT_SEED = 2_000_000
-
 #: A joint policy: observations ``(B, N, obs_size)`` -> heading-rate actions ``(B, N)``.
 JointPolicy = Callable[[np.ndarray], np.ndarray]
 
