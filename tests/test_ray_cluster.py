@@ -1,13 +1,14 @@
 """``compare --ray`` and ``train --optimize --ray`` on a real local Ray cluster (``ray.cluster_utils.Cluster``):
 two worker nodes of one CPU each, beside a head node with no CPU that holds Ray's own processes and
 the driver. A compare through it gives the local table; a run whose node is killed between checkpoints
-is retried on the other node and resumes without a seam; a run with bad hyperparameters fails once
-and alone; two tuning workers share one study. The cluster is started once for the module (the
+is retried on the other node and resumes without a seam, and a Ctrl-C on the driver then leaves it
+resumable; a run with bad hyperparameters fails once and alone; two tuning workers share one study. The cluster is started once for the module (the
 node-loss test, which takes a node away, comes last) and shut down after it."""
 
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -196,13 +197,23 @@ def checkpoint_at(run):
         return None
 
 
-def test_a_run_whose_node_dies_resumes_on_the_other_node_with_one_unbroken_curve(cluster, tmp_path):
+def test_a_run_whose_node_dies_resumes_on_the_other_node_and_ctrl_c_leaves_it_resumable(cluster, tmp_path):
     """The last test of the module: it takes one of the cluster's two nodes away. The run is killed with
-    its node between two checkpoints, retried on the other node from its checkpoint, and ends with the
-    full step count and one unbroken curve, in one run folder."""
+    its node between two checkpoints, retried on the other node from its checkpoint, stopped there by a
+    Ctrl-C on the driver, and finished by the next compare, with the full step count and one unbroken
+    curve, in one run folder."""
     command = [sys.executable, "-m", "sb3_roundup.cli", "compare", "maddpg", "--env", ENV, "--seeds", "1", "-f", str(tmp_path)]
     command += ["-n", "8640", "--eval-freq", "1440", "--save-freq", "2880", "--n-episodes", "4", "--ray", cluster.address]
-    driver = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+    def ctrl_c_as_in_a_terminal():  # (even where the tests run in the background, which ignores SIGINT)
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    def start():
+        return subprocess.Popen(
+            command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, preexec_fn=ctrl_c_as_in_a_terminal
+        )
+
+    driver = start()
     run, locks = tmp_path / "maddpg" / f"{ENV}_1", tmp_path / "ray" / "locks"
     try:
         wait_for(lambda: (checkpoint_at(run) or 0) >= 2880, driver, PATIENCE, "a first checkpoint")
@@ -210,6 +221,24 @@ def test_a_run_whose_node_dies_resumes_on_the_other_node_with_one_unbroken_curve
         (victim,) = [node for node in cluster.worker_nodes if node.node_id == yaml.safe_load(lock.read_text())["node_id"]]
         cluster.remove_node(victim, allow_graceful=False)  # the node dies, and the run with it, between checkpoints
         resumed_from = checkpoint_at(run)  # the checkpoint the retry starts from
+
+        def retried_and_evaluated():  # the retry holds the key's lock on the other node and evaluated past its checkpoint
+            holder, evaluations = yaml.safe_load(lock.read_text()) or {}, run / "evaluations.npz"
+            if holder.get("node_id") in (None, victim.node_id) or evaluations.stat().st_mtime <= lock.stat().st_mtime:
+                return False
+            with np.load(evaluations) as npz:
+                return len(npz["timesteps"]) > 0 and npz["timesteps"][-1] > resumed_from
+
+        wait_for(retried_and_evaluated, driver, PATIENCE, "the retry's first evaluation")
+        driver.send_signal(signal.SIGINT)  # Ctrl-C on the driver
+        output, _ = driver.communicate(timeout=PATIENCE)
+        assert driver.returncode == 130, output
+        assert "interrupted: cancelling" in output
+        latest = yaml.safe_load((run / "checkpoints" / "latest.yml").read_text())
+        stopped = latest["timesteps"]
+        assert resumed_from < stopped < 8640 and latest["model"] == f"rl_model_{stopped}_steps_interrupted.zip"  # resumable
+        assert not list((tmp_path / "ray").glob("cancel-*"))  # (the driver's cancel file goes with it)
+        driver = start()  # the next compare of the same folder finishes it
         output, _ = driver.communicate(timeout=PATIENCE)
     finally:
         if driver.poll() is None:
@@ -218,15 +247,17 @@ def test_a_run_whose_node_dies_resumes_on_the_other_node_with_one_unbroken_curve
     assert driver.returncode == 0, output
     assert yaml.safe_load(lock.read_text())["node_id"] != victim.node_id  # the retry ran on the other node
 
-    first, retried = yaml.safe_load((run / ENV / "sessions.yml").read_text())
+    first, retried, last = yaml.safe_load((run / ENV / "sessions.yml").read_text())
     assert first["steps_from"] == 0 and first["steps_to"] == retried["steps_from"] == resumed_from  # from its checkpoint
-    assert retried["steps_to"] == 8640  # the full count
+    assert (retried["steps_to"], last["steps_from"], last["steps_to"]) == (stopped, stopped, 8640)  # the full count
     with np.load(run / "evaluations.npz") as evaluations:
         assert list(evaluations["timesteps"]) == list(range(1440, 8641, 1440))  # one curve: no seam, no repeat
         assert evaluations["successes"].shape == (6, 50)
     assert (run / f"{ENV}.zip").exists() and os.listdir(run / "scores")
     assert len(list((tmp_path / "maddpg").iterdir())) == 1  # one run folder for the key, all along
-    (summary,) = (tmp_path / "ray").glob("compare_*.md")
-    (row,) = [r for name, r in summary_rows(summary).items() if name.startswith("train ")]
-    assert (row["state"], row["attempts"]) == ("finished", "2")  # retried once, after its node died
+    stopped_summary, finished_summary = sorted((tmp_path / "ray").glob("compare_*.md"))
+    (row,) = [r for name, r in summary_rows(stopped_summary).items() if name.startswith("train ")]
+    assert (row["state"], row["attempts"]) == ("cancelled", "2")  # retried once, then cancelled by the Ctrl-C
+    (row,) = [r for name, r in summary_rows(finished_summary).items() if name.startswith("train ")]
+    assert (row["state"], row["attempts"]) == ("finished", "1") and row["what"].endswith(f"(resumes {ENV}_1)")
     assert "| maddpg | maddpg, trained on the preset | 1 |" in output  # the table, as a local compare prints it

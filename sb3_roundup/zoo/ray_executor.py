@@ -20,8 +20,9 @@ beside it: a node that cannot is a clear error naming it.
 its key's lock once the dead attempt's is gone and resumes the run from its newest checkpoint. A task
 that raises (bad hyperparameters, a damaged file) is not retried (``retry_exceptions=False``): it fails
 once, its error goes into the summary, the seeds that needed it are left out, and the others go on.
-Ctrl-C on the driver cancels every task: a running training receives a ``KeyboardInterrupt`` as from
-Ctrl-C in a terminal, saves its model and a checkpoint, and stops; the driver waits for that (a second
+Ctrl-C on the driver cancels every task: a running training stops as after a Ctrl-C in a terminal,
+saves its model and a checkpoint (told by Ray's cancel and by a file in the log folder, which reaches
+a retried attempt too: :mod:`~sb3_roundup.zoo.ray_tasks`); the driver waits for that (a second
 Ctrl-C stops them at once, losing the steps since their last checkpoint). The runs are then resumed
 by the next ``compare --ray`` of the same log folder.
 
@@ -197,7 +198,7 @@ def shared_folder(ray: Any, log_folder: Path) -> Iterator[dict[str, str]]:
     """
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
-    from sb3_roundup.zoo.ray_tasks import RAY_FOLDER, check_folder
+    from sb3_roundup.zoo.ray_tasks import RAY_FOLDER, cancel_path, check_folder
 
     try:
         check_writable(log_folder / RAY_FOLDER / "probe")
@@ -242,6 +243,14 @@ def shared_folder(ray: Any, log_folder: Path) -> Iterator[dict[str, str]]:
         yield {"log_folder": str(log_folder), "marker": marker, "token": token, "driver": token[:8]}
     finally:
         (log_folder / RAY_FOLDER / marker).unlink(missing_ok=True)
+        cancel_path(log_folder, token[:8]).unlink(missing_ok=True)
+
+
+def folder_cancel(folder: dict[str, str]) -> Path:
+    """The cancel file of the driver whose :func:`shared_folder` block gave ``folder``."""
+    from sb3_roundup.zoo.ray_tasks import cancel_path
+
+    return cancel_path(folder["log_folder"], folder["driver"])
 
 
 def _board(ray: Any) -> Any:
@@ -359,10 +368,11 @@ def run_tasks(
     title: str,
     verbose: int,
     poll: Callable[[list[Task]], None] | None = None,
+    cancel_file: Path | None = None,
 ) -> None:
     """Follow submitted ``tasks`` until each has finished or failed, showing them as they go; ``poll``
-    adds what the board does not know (a study's trial counts). Ctrl-C cancels them (module docstring)
-    and raises ``KeyboardInterrupt`` once they have stopped."""
+    adds what the board does not know (a study's trial counts). Ctrl-C cancels them (module docstring),
+    writing ``cancel_file`` for the tasks to find, and raises ``KeyboardInterrupt`` once they have stopped."""
     pending = {task.ref: task for task in tasks}
     with Display(title, verbose) as display:
         try:
@@ -373,7 +383,7 @@ def run_tasks(
                 _look(ray, board, tasks, poll)
                 display.update(tasks)
         except KeyboardInterrupt:
-            _cancel(ray, [task for task in tasks if task.ref in pending])
+            _cancel(ray, [task for task in tasks if task.ref in pending], cancel_file)
             _look(ray, board, tasks, None)
             display.update(tasks)
             raise
@@ -382,11 +392,13 @@ def run_tasks(
 def _collect(ray: Any, done: list[Task]) -> None:
     from ray.exceptions import TaskCancelledError
 
+    from sb3_roundup.zoo.ray_tasks import RunCancelled
+
     for task in done:
         try:
             task.result = ray.get(task.ref)
             task.state = "finished"
-        except TaskCancelledError:
+        except (TaskCancelledError, RunCancelled):  # (Ray's cancel, or the task's own stop at the cancel file)
             task.state = "cancelled"
         except Exception as err:  # noqa: BLE001 - whatever the task raised is its failure
             upstream = [t.name for t in task.after if t.state in ("failed", "skipped")]
@@ -409,13 +421,15 @@ def _look(ray: Any, board: Any, tasks: list[Task], poll: Callable[[list[Task]], 
         poll(tasks)
 
 
-def _cancel(ray: Any, pending: list[Task]) -> None:
+def _cancel(ray: Any, pending: list[Task], cancel_file: Path | None) -> None:
     """Cancel the tasks still pending, and wait for the running ones to save and stop."""
     print(
         f"\ninterrupted: cancelling {len(pending)} task(s); the running trainings save a checkpoint and stop "
         f"(Ctrl-C again to stop them at once)",
         flush=True,
     )
+    if cancel_file is not None:
+        cancel_file.touch()
     for task in pending:
         ray.cancel(task.ref)
     refs = [task.ref for task in pending]
@@ -518,7 +532,7 @@ def compare_on_ray(
                 task.recipe, env_id, task.seed, n_timesteps, *which, settings, board, task.name, *[t.ref for t in task.after]
             )
         try:
-            run_tasks(ray, tasks, board, f"compare {env_id} on Ray", verbose)
+            run_tasks(ray, tasks, board, f"compare {env_id} on Ray", verbose, cancel_file=folder_cancel(folder))
         finally:
             write_summary(summary, f"compare {env_id} on the Ray cluster {options.address}", [line], tasks)
             if verbose:
@@ -616,7 +630,8 @@ def tune_on_ray(options: RayOptions, n_workers: int, kwargs: dict[str, Any], ver
         for k, task in enumerate(tasks):
             task.ref = _remote(ray, tuning_worker, options, task.name).remote(kwargs, k, settings, board, task.name)
         try:
-            run_tasks(ray, tasks, board, f"tuning {name} on Ray", verbose, _trial_counter(kwargs, name, folder["driver"]))
+            counter = _trial_counter(kwargs, name, folder["driver"])
+            run_tasks(ray, tasks, board, f"tuning {name} on Ray", verbose, counter, folder_cancel(folder))
         finally:
             write_summary(summary, f"tuning study {name!r} on the Ray cluster {options.address}", [line], tasks)
     failures = [task for task in tasks if task.state == "failed"]

@@ -17,6 +17,13 @@ the executor started, which a later ``compare --ray`` may resume.
 continues it from its newest checkpoint with :func:`sb3_roundup.zoo.train.resume`: step count,
 replay buffer and evaluations carry on without a seam. A run whose first attempt died before its
 first checkpoint has nothing to resume and is started again.
+
+**Cancelled by a file.** A Ctrl-C on the driver writes ``<log_folder>/ray/cancel-<driver>`` beside
+Ray's own cancel. A training checks for it after each rollout (at most every :data:`REPORT_EVERY`
+seconds) and stops there as after a Ctrl-C in a terminal, saving its model and a checkpoint; a task
+that starts after it (a retry Ray was still placing) stops before it trains. Ray delivers its cancel
+as a ``KeyboardInterrupt`` to the attempt it knows of, which a retried attempt was seen to miss; the
+file reaches whichever attempt runs, on whichever node.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ import os
 import shutil
 import socket
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -42,12 +49,31 @@ from sb3_roundup.zoo.recipes import Recipe
 from sb3_roundup.zoo.runs import is_finished, trained_steps
 from sb3_roundup.zoo.schedule import Scheduler, plan
 from sb3_roundup.zoo.scores import stored_score, validation_score
-from sb3_roundup.zoo.train import resume, train
+from sb3_roundup.zoo.train import TrainingInterrupted, resume, train
 
 #: The executor's own folder inside a log folder: run key locks, the driver's marker, summaries.
 RAY_FOLDER = "ray"
 #: Seconds between two progress reports of a training task.
 REPORT_EVERY = 2.0
+
+
+class RunCancelled(RuntimeError):
+    """A task stopped by its driver's Ctrl-C (module docstring), its run saved and resumable."""
+
+
+def cancel_path(log_folder: str | Path, driver: str) -> Path:
+    """The file by which driver ``driver`` (its settings' ``driver``) cancels its tasks (module docstring)."""
+    return Path(log_folder) / RAY_FOLDER / f"cancel-{driver}"
+
+
+def cancelled(settings: dict[str, Any]) -> bool:
+    """Whether the driver of ``settings`` has cancelled its tasks."""
+    return cancel_path(settings["log_folder"], settings["driver"]).exists()
+
+
+def _stop_if_cancelled(settings: dict[str, Any], name: str) -> None:
+    if cancelled(settings):
+        raise RunCancelled(f"{name} was cancelled by its driver before it started")
 
 
 def lock_path(log_folder: str | Path, key: str) -> Path:
@@ -166,11 +192,13 @@ class Reporter:
 
 class ProgressCallback(BaseCallback):
     """Reports a training's agent-steps (the model's step count, and the count it trains to) every
-    :data:`REPORT_EVERY` seconds."""
+    :data:`REPORT_EVERY` seconds, and stops the training as a Ctrl-C does once ``cancelled()`` says so,
+    looking after a rollout, when its transitions are stored (module docstring)."""
 
-    def __init__(self, reporter: Reporter) -> None:
+    def __init__(self, reporter: Reporter, cancelled: Callable[[], bool] = lambda: False) -> None:
         super().__init__()
-        self.reporter, self.last, self.target = reporter, 0.0, 0
+        self.reporter, self.cancelled, self.last, self.looked = reporter, cancelled, 0.0, 0.0
+        self.target = 0
 
     def _on_training_start(self) -> None:
         self.target = int(self.locals.get("total_timesteps", 0))
@@ -182,6 +210,13 @@ class ProgressCallback(BaseCallback):
             self.last = now
             self.reporter.progress(steps=self.num_timesteps, target=self.target)
         return True
+
+    def _on_rollout_end(self) -> None:
+        now = time.monotonic()
+        if now - self.looked >= REPORT_EVERY:
+            self.looked = now
+            if self.cancelled():
+                raise KeyboardInterrupt("cancelled by the driver")
 
     def _on_training_end(self) -> None:
         self.reporter.progress(steps=self.num_timesteps, target=self.target)
@@ -213,6 +248,7 @@ def train_stage(
     _check_node(settings)
     reporter = Reporter(board, name)
     reporter.started()
+    _stop_if_cancelled(settings, name)
     log_folder = Path(settings["log_folder"])
     stages = plan(recipe, preset, seed, n_timesteps)
     stage = stages[index]
@@ -232,16 +268,22 @@ def train_stage(
         scheduler = Scheduler(log_folder, settings["eval_freq"], settings["verbose"], save_freq=settings["save_freq"])
         runs = scheduler.index.runs(recipe.algo, stage.env, stage.key)
         finished = [run for run in runs if is_finished(run, stage.env)]
-        callback = ProgressCallback(reporter)
-        if finished:  # (an earlier attempt finished it, or another driver did)
-            run = finished[0]
-        elif runs and (runs[0] / "checkpoints" / "latest.yml").exists():
-            reporter.progress(note=f"resuming {runs[0].name}")
-            run = resume(runs[0], callback=callback)
-        else:
-            for dead in runs:  # started by an attempt that died before its first checkpoint: nothing to resume
-                shutil.rmtree(dead)
-            run = train(scheduler.stage_args(recipe, stages, seed, index), callback=callback)
+        callback = ProgressCallback(reporter, lambda: cancelled(settings))
+        try:
+            if finished:  # (an earlier attempt finished it, or another driver did)
+                run = finished[0]
+            elif runs and (runs[0] / "checkpoints" / "latest.yml").exists():
+                reporter.progress(note=f"resuming {runs[0].name}")
+                run = resume(runs[0], callback=callback)
+            else:
+                for dead in runs:  # started by an attempt that died before its first checkpoint: nothing to resume
+                    shutil.rmtree(dead)
+                run = train(scheduler.stage_args(recipe, stages, seed, index), callback=callback)
+        except TrainingInterrupted as err:
+            if not cancelled(settings):
+                raise
+            at = f" at {err.steps:,} agent-steps" if err.steps is not None else ""
+            raise RunCancelled(f"{name} was cancelled by its driver{at}; its run is saved and resumes") from None
     steps = trained_steps(run, stage.env)
     reporter.progress(run=str(run), steps=steps[0] if steps else None, target=steps[1] if steps else None)
     return {"run": str(run), "steps": steps[0] if steps else None}
@@ -263,6 +305,7 @@ def score_seed(
     _check_node(settings)
     reporter = Reporter(board, name)
     reporter.started()
+    _stop_if_cancelled(settings, name)
     seed0, episodes = split_seed("validation"), settings["n_episodes"]
     scheduler = Scheduler(Path(settings["log_folder"]), settings["eval_freq"], 0, allow_training=False)
     scored = scheduler.scored(
