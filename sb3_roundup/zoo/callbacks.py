@@ -33,22 +33,25 @@ LATEST = "latest.yml"
 
 class Evaluations:
     """The run's ``evaluations.npz``: per evaluation, the step count and every episode's success, team
-    reward and length (and the success rate, for a quick look)."""
+    reward, length and targets rounded up (and the success rate, for a quick look). Files written
+    before ``caught`` was kept read it as NaN."""
 
-    KEYS = ("timesteps", "successes", "team_rewards", "lengths")
+    KEYS = ("timesteps", "successes", "team_rewards", "lengths", "caught")
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        self.rows: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+        self.rows: list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         if path.exists():
             with np.load(path) as data:
+                successes = data["successes"]
+                caught = data["caught"] if "caught" in data.files else np.full(successes.shape, np.nan)
                 self.rows = [
-                    (int(t), data["successes"][i], data["team_rewards"][i], data["lengths"][i])
+                    (int(t), successes[i], data["team_rewards"][i], data["lengths"][i], caught[i])
                     for i, t in enumerate(data["timesteps"])
                 ]
 
     def add(self, timesteps: int, stats: EpisodeStats) -> None:
-        self.rows.append((timesteps, stats.success, stats.team_reward, stats.length))
+        self.rows.append((timesteps, stats.success, stats.team_reward, stats.length, stats.caught))
         self.save()
 
     def truncate(self, timesteps: int) -> None:
@@ -68,8 +71,8 @@ class RoundupEvalCallback(BaseCallback):
     (through ``view``, the run's observation view, if any),
     log ``eval/success_rate``, ``eval/team_reward`` (the paper's, summed over the UAVs),
     ``eval/length`` and ``eval/targets_caught`` (mean targets rounded up per episode), append each
-    episode's success, team reward and length to ``evaluations.npz`` and keep ``best_model.zip`` by
-    success rate.
+    episode's success, team reward, length and targets caught to ``evaluations.npz`` and keep
+    ``best_model.zip`` by success rate.
 
     :param env_id: the scenario; ``env_kwargs`` its RoundupConfig overrides.
     :param run_folder: where ``evaluations.npz``, ``best_model.zip`` and ``best.yml`` go.

@@ -12,12 +12,16 @@ from sb3_roundup.zoo.intervals import mean_interval
 
 
 def learning_curve(run: Path) -> dict[str, np.ndarray]:
-    """A run's training-time evaluations: ``timesteps``, mean ``success`` and ``team_reward`` at each."""
+    """A run's training-time evaluations: ``timesteps``, mean ``success``, ``team_reward`` and
+    ``targets_caught`` at each (NaN in runs recorded before targets caught were kept)."""
     with np.load(run / "evaluations.npz") as data:
+        successes = data["successes"]
+        caught = data["caught"] if "caught" in data.files else np.full(successes.shape, np.nan)
         return {
             "timesteps": data["timesteps"],
-            "success": data["successes"].mean(axis=-1),
+            "success": successes.mean(axis=-1),
             "team_reward": data["team_rewards"].mean(axis=-1),
+            "targets_caught": caught.mean(axis=-1),
         }
 
 

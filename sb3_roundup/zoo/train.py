@@ -5,7 +5,7 @@ touched) holds::
 
     <env>.zip                 the final model (also written on Ctrl-C)
     best_model.zip, best.yml  the model with the best evaluation success rate so far, and its score
-    evaluations.npz           every evaluation: timesteps, per-episode successes, team rewards, lengths
+    evaluations.npz           every evaluation: timesteps, per-episode successes, team rewards, lengths, targets caught
     <k>.monitor.csv.gz        SB3's monitor log, one file per session (a resumed run adds one)
     <k>.progress.csv.gz       SB3's logged metrics (train/..., rollout/..., eval/...), one file per session
                               (both written as .csv while the session runs, and gzipped when it ends)
