@@ -12,8 +12,9 @@ VecEnv step (24 agent-steps), 1000 agent-steps of warm-up, gamma 0.95, TD3-style
 target smoothing and policy delay 2 for all three; GCMSA and MADDPG at their default sizes (critics of
 about the same parameter count, benchmarks/model_sizes.py), TD3 with [64, 64] MLPs.
 
-    python benchmarks/train_throughput.py            # full run, updates BENCHMARKS.md
-    python benchmarks/train_throughput.py --quick    # short smoke run, prints only
+    python benchmarks/train_throughput.py                       # full run, updates BENCHMARKS.md
+    python benchmarks/train_throughput.py --baseline 72fdeaa^   # and GCMSA's update against that commit's
+    python benchmarks/train_throughput.py --quick               # short smoke run, prints only
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from stable_baselines3 import TD3
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import VecMonitor
 from torch.utils.flop_counter import FlopCounterMode
+from update_against_baseline import baseline_report, resolve
 
 from sb3_roundup import GCMSA, MADDPG, make_vec_env
 from sb3_roundup.algorithms.base import frozen, polyak_update
@@ -202,7 +204,14 @@ def main() -> None:
         default=1,
         help="torch threads (default 1, as every training run here: two runs share two cores)",
     )
+    parser.add_argument(
+        "--baseline",
+        metavar="REF",
+        help="also time GCMSA's update against this commit's, in turns (benchmarks/update_against_baseline.py)",
+    )
     args = parser.parse_args()
+    if args.baseline:
+        resolve(args.baseline)  # (a bad REF fails now, not after the rest of the benchmark)
     th.set_num_threads(args.threads)
     steps = 2400 if args.quick else args.steps
     print("roundup-3v1: MADDPG, GCMSA, TD3 in turns ...", file=sys.stderr)
@@ -258,6 +267,9 @@ def main() -> None:
     ]
     header = ["algorithm", "MFLOP per update", "ms per update", "GFLOP/s reached", "share of the matmul rate"]
     lines += table(header, arithmetic)
+    if args.baseline:
+        print(f"GCMSA's update against {args.baseline} ...", file=sys.stderr)
+        lines += ["", *baseline_report(args.baseline, *(2, 10) if args.quick else (8, 40), rate)]
     lines += [
         "",
         "From 3 to 8 UAVs: the default networks on each preset, 8 arenas, batch 256 arenas, one gradient "
@@ -276,8 +288,9 @@ def main() -> None:
         "GCMSA / MADDPG",
     ]
     lines += table(header, grows)
+    baseline = f" --baseline {args.baseline}" if args.baseline else ""
     lines += footer(
-        f"python benchmarks/train_throughput.py --steps {steps} --rounds {args.rounds} --threads {args.threads}",
+        f"python benchmarks/train_throughput.py --steps {steps} --rounds {args.rounds} --threads {args.threads}{baseline}",
         f"torch {th.__version__} ({th.get_num_threads()} threads)",
     )
     publish(lines, "train-throughput", args.quick)
