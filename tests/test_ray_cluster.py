@@ -2,8 +2,9 @@
 two worker nodes of one CPU each, beside a head node with no CPU that holds Ray's own processes and
 the driver. A compare through it gives the local table; a run whose node is killed between checkpoints
 is retried on the other node and resumes without a seam, and a Ctrl-C on the driver then leaves it
-resumable; a run with bad hyperparameters fails once and alone; two tuning workers share one study. The cluster is started once for the module (the
-node-loss test, which takes a node away, comes last) and shut down after it."""
+resumable; a run with bad hyperparameters fails once and alone; two tuning workers share one study.
+The cluster is started once for the module (the node-loss test, which takes a node away, comes
+last) and shut down after it."""
 
 import json
 import os
