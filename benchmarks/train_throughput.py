@@ -269,7 +269,7 @@ def main() -> None:
     lines += table(header, arithmetic)
     if args.baseline:
         print(f"GCMSA's update against {args.baseline} ...", file=sys.stderr)
-        lines += ["", *baseline_report(args.baseline, *(2, 10) if args.quick else (8, 40), rate)]
+        lines += ["", *baseline_report(args.baseline, *(2, 10) if args.quick else (8, 40), rate, SHARED)]
     lines += [
         "",
         "From 3 to 8 UAVs: the default networks on each preset, 8 arenas, batch 256 arenas, one gradient "

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import json
 import os
 import statistics
 import subprocess
@@ -23,35 +24,37 @@ import sys
 import tarfile
 import tempfile
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: What each worker runs: the public API only, so that an older package runs it too. It answers
-#: each line "N" on stdin with the milliseconds per update of N updates, and "profile N" with the
-#: share of N updates' operator time (``torch.profiler``) spent in matrix products.
+#: What each worker runs: the public API only, so that an older package runs it too. It builds
+#: GCMSA with the hyperparameters given as JSON in its first argument, and answers each line "N" on
+#: stdin with the milliseconds per update of N updates, and "profile N" with the share of N
+#: updates' operator time (``torch.profiler``) spent in matrix products.
 WORKER = r"""
-import sys, time
+import json, sys, time
 import torch as th
 from torch.utils.flop_counter import FlopCounterMode
 from sb3_roundup import GCMSA, make_vec_env
 th.set_num_threads(1)
-shared = dict(learning_rate=1e-3, batch_size=256, train_freq=1, gradient_steps=1, learning_starts=1000, gamma=0.95, seed=0)
+shared = json.loads(sys.argv[1])
 model = GCMSA("MlpPolicy", make_vec_env("roundup-3v1", n_envs=8, seed=0), **shared)
 model.learn(shared["learning_starts"] + model.env.num_envs * 20)
 with FlopCounterMode(display=False) as counter:
-    model.train(2, 256)
+    model.train(2, shared["batch_size"])
 print(counter.get_total_flops() / 2, flush=True)
 for line in sys.stdin:
     if line.startswith("profile"):
         from torch.profiler import profile, ProfilerActivity
         with profile(activities=[ProfilerActivity.CPU]) as prof:
-            model.train(int(line.split()[1]), 256)
+            model.train(int(line.split()[1]), shared["batch_size"])
         events = prof.key_averages()
         products = sum(e.self_cpu_time_total for e in events if e.key in ("aten::mm", "aten::addmm", "aten::bmm"))
         print(products / sum(e.self_cpu_time_total for e in events), flush=True)
         continue
     start = time.perf_counter()
-    model.train(int(line), 256)
+    model.train(int(line), shared["batch_size"])
     print((time.perf_counter() - start) * 1000 / int(line), flush=True)
 """
 
@@ -76,10 +79,15 @@ def checkout(ref: str, folder: Path) -> str:
 class Worker:
     """A child process with ``package_root`` first on its path, timing updates on request."""
 
-    def __init__(self, package_root: Path) -> None:
+    def __init__(self, package_root: Path, shared: dict[str, Any]) -> None:
         env = {**os.environ, "PYTHONPATH": str(package_root), "OMP_NUM_THREADS": "1"}
         self.process = subprocess.Popen(
-            [sys.executable, "-c", WORKER], env=env, cwd=package_root, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+            [sys.executable, "-c", WORKER, json.dumps(shared)],
+            env=env,
+            cwd=package_root,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
         )
         self.flops = float(self._read())
 
@@ -102,12 +110,15 @@ class Worker:
         self.process.wait()
 
 
-def compare(ref: str, rounds: int, updates: int) -> tuple[str, dict[str, float], dict[str, float], dict[str, float], float]:
+def compare(
+    ref: str, rounds: int, updates: int, shared: dict[str, Any]
+) -> tuple[str, dict[str, float], dict[str, float], dict[str, float], float]:
     """Baseline's commit; each side's median ms per update, FLOPs per update and share of its
-    operator time in matrix products; and the median ratio over the turns."""
+    operator time in matrix products (GCMSA with the hyperparameters ``shared``); and the median
+    ratio over the turns."""
     with tempfile.TemporaryDirectory(prefix="baseline-") as folder:
         commit = checkout(ref, Path(folder))
-        workers = {f"baseline {commit}": Worker(Path(folder)), "this tree": Worker(ROOT)}
+        workers = {f"baseline {commit}": Worker(Path(folder), shared), "this tree": Worker(ROOT, shared)}
         try:
             times: dict[str, list[float]] = {name: [] for name in workers}
             for worker in workers.values():
@@ -125,16 +136,16 @@ def compare(ref: str, rounds: int, updates: int) -> tuple[str, dict[str, float],
     return commit, medians, {k: w.flops for k, w in workers.items()}, products, ratio
 
 
-def baseline_report(ref: str, rounds: int, updates: int, rate: float) -> list[str]:
+def baseline_report(ref: str, rounds: int, updates: int, rate: float, shared: dict[str, Any]) -> list[str]:
     """The comparison with ``ref`` as markdown lines: each tree's FLOPs, ms per update and share of ``rate``
     (GFLOP/s), and the median ratio over the turns."""
     from report import table
 
-    commit, ms, flops, products, ratio = compare(ref, rounds, updates)
+    commit, ms, flops, products, ratio = compare(ref, rounds, updates, shared)
     lines = [
-        f"GCMSA's update against the baseline commit {commit} (`--baseline {ref}`): roundup-3v1, 8 arenas, batch 256 "
-        f"arenas, one torch thread, each tree in its own process, {updates} updates per turn, {rounds} turns; this "
-        f"machine's float32 512x512 matmul rate {rate:.0f} GFLOP/s:",
+        f"GCMSA's update against the baseline commit {commit} (`--baseline {ref}`): roundup-3v1, 8 arenas, "
+        f"batch {shared['batch_size']} arenas, one torch thread, each tree in its own process, {updates} updates "
+        f"per turn, {rounds} turns; this machine's float32 512x512 matmul rate {rate:.0f} GFLOP/s:",
         "",
     ]
     rows = [[name, f"{flops[name] / 1e6:.0f}", f"{ms[name]:.1f}", f"{flops[name] / ms[name] / 1e6 / rate:.0%}"] for name in ms]
@@ -162,11 +173,11 @@ def main() -> None:
     resolve(args.baseline)
     import torch as th
     from report import footer, publish  # (after the argument checks: these import torch)
-    from train_throughput import matmul_rate
+    from train_throughput import SHARED, matmul_rate
 
     th.set_num_threads(1)
     rounds, updates = (2, 10) if args.quick else (args.rounds, args.updates)
-    lines = baseline_report(args.baseline, rounds, updates, matmul_rate())
+    lines = baseline_report(args.baseline, rounds, updates, matmul_rate(), SHARED)
     command = " ".join(["python benchmarks/update_against_baseline.py", *sys.argv[1:]])
     lines += footer(command, f"torch {th.__version__} (1 thread)")
     publish(lines, "update-vs-baseline", args.quick)
