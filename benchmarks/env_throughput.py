@@ -1,8 +1,9 @@
 """Environment throughput: agent-steps per second under random actions, every view in one run.
 
 Measures the PettingZoo ``ParallelEnv`` (one arena), the SuperSuit ``VecEnv`` and the native
-``VecEnv`` at B = 1, 16, 256 and 4096 arenas, plus the bare batched core (step + observations,
-no SB3 info dicts) to show where the native view's time goes. Writes the table, with the
+``VecEnv`` at B = 1, 16, 256 and 4096 arenas, the native one also with info dicts at episode ends
+only (``step_infos="episode_end"``, as training builds it), plus the bare batched core (step +
+observations, no SB3 info dicts) to show where the native view's time goes. Writes the table, with the
 ratios native / SuperSuit, into ``BENCHMARKS.md`` between the ``env-throughput`` markers.
 
     python benchmarks/env_throughput.py            # full run, updates BENCHMARKS.md
@@ -46,8 +47,8 @@ def bench_parallel(scenario: str, budget: float) -> float:
     return timed(step, env.config.n_uavs, budget)
 
 
-def bench_vec(scenario: str, n_arenas: int, backend: str, budget: float) -> float:
-    env = make_vec_env(scenario, n_envs=n_arenas, seed=0, backend=backend)
+def bench_vec(scenario: str, n_arenas: int, backend: str, budget: float, step_infos: str = "every_step") -> float:
+    env = make_vec_env(scenario, n_envs=n_arenas, seed=0, backend=backend, step_infos=step_infos)
     env.reset()
     rng = np.random.default_rng(0)
 
@@ -78,7 +79,13 @@ def breakdown(scenario: str, n_arenas: int, steps: int = 100) -> dict[str, float
     env = make_vec_env(scenario, n_envs=n_arenas, seed=0)
     env.reset()
     core, rng = env.core, np.random.default_rng(0)
-    phases = {"simulator step": 0.0, "observations": 0.0, "info dicts": 0.0, "whole VecEnv step": 0.0}
+    phases = {
+        "simulator step": 0.0,
+        "observations": 0.0,
+        "info dicts": 0.0,
+        "info dicts at episode ends only": 0.0,
+        "whole VecEnv step": 0.0,
+    }
     for _ in range(steps):
         actions = rng.uniform(-1, 1, (env.num_envs, 1)).astype(np.float32)
         t0 = time.perf_counter()
@@ -88,9 +95,11 @@ def breakdown(scenario: str, n_arenas: int, steps: int = 100) -> dict[str, float
         t2 = time.perf_counter()
         core.slot_infos(result)
         t3 = time.perf_counter()
-        env.step(actions)
+        core.slot_infos(result, every_step=False)
         t4 = time.perf_counter()
-        for name, dt in zip(phases, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
+        env.step(actions)
+        t5 = time.perf_counter()
+        for name, dt in zip(phases, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4), strict=True):
             phases[name] += dt * 1000 / steps
     return phases
 
@@ -111,8 +120,9 @@ def main() -> None:
         print(f"B = {b} ...", file=sys.stderr)
         ss = bench_vec(args.scenario, b, "supersuit", budget)
         native = bench_vec(args.scenario, b, "native", budget)
+        lean = bench_vec(args.scenario, b, "native", budget, step_infos="episode_end")
         core = bench_core(args.scenario, b, budget)
-        rows.append((b, ss, native, core))
+        rows.append((b, ss, native, lean, core))
 
     lines = [
         f"Environment throughput on {args.scenario}, random actions, agent-steps per second "
@@ -120,13 +130,30 @@ def main() -> None:
         "",
     ]
     n = make_config(args.scenario).n_uavs
-    header = ["arenas B", "slots", "SuperSuit VecEnv", "native VecEnv", "native / SuperSuit", "bare core (no info dicts)"]
+    header = [
+        "arenas B",
+        "slots",
+        "SuperSuit VecEnv",
+        "native VecEnv",
+        "native / SuperSuit",
+        "native, infos at episode ends",
+        "bare core (no info dicts)",
+    ]
     lines += table(
-        header, [[f"{b}", f"{b * n}", f"{ss:,.0f}", f"{nat:,.0f}", f"{nat / ss:.1f}x", f"{c:,.0f}"] for b, ss, nat, c in rows]
+        header,
+        [
+            [f"{b}", f"{b * n}", f"{ss:,.0f}", f"{nat:,.0f}", f"{nat / ss:.1f}x", f"{lean:,.0f}", f"{c:,.0f}"]
+            for b, ss, nat, lean, c in rows
+        ],
     )
     phases = breakdown(args.scenario, sizes[-1])
     whole = phases["whole VecEnv step"]
-    lines += ["", f"Where a native step's time goes at B = {sizes[-1]} (ms per step, phases timed separately):", ""]
+    lines += [
+        "",
+        f"Where a native step's time goes at B = {sizes[-1]} (ms per step, phases timed separately; "
+        "the whole step builds every slot's info dicts):",
+        "",
+    ]
     lines += table(["phase", "ms", "share"], [[name, f"{ms:.2f}", f"{ms / whole:.0%}"] for name, ms in phases.items()])
     lines += footer(f"python benchmarks/env_throughput.py --budget {budget:g}", f"numpy {np.__version__}")
     publish(lines, "env-throughput", args.quick)

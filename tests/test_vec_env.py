@@ -43,6 +43,37 @@ def test_native_and_supersuit_hand_sb3_the_same_truth(scenario, max_steps):
     assert ends["terminated"] > 0 and ends["truncated"] > 0, ends  # both kinds of boundary were crossed
 
 
+def test_episode_end_infos_are_the_full_infos_of_the_slots_that_end():
+    n_arenas, cfg = 3, make_config("roundup-3v1", max_steps=60)
+    full = make_vec_env("roundup-3v1", n_envs=n_arenas, seed=2, max_steps=60)
+    lean = make_vec_env("roundup-3v1", n_envs=n_arenas, seed=2, max_steps=60, step_infos="episode_end")
+    obs_f, obs_l = full.reset(), lean.reset()
+    rng = np.random.default_rng(1)
+    ended = 0
+    for _ in range(130):
+        actions = _scripted_actions(obs_f, cfg, n_arenas)
+        actions[: cfg.n_uavs] = rng.uniform(-1, 1, (cfg.n_uavs, 1))
+        obs_f, rew_f, done_f, info_f = full.step(actions)
+        obs_l, rew_l, done_l, info_l = lean.step(actions)
+        np.testing.assert_array_equal(obs_f, obs_l)
+        np.testing.assert_array_equal(rew_f, rew_l)
+        np.testing.assert_array_equal(done_f, done_l)
+        for done, a, b in zip(done_f, info_f, info_l, strict=True):
+            if not done:
+                assert b == {}
+                continue
+            ended += 1
+            assert a.keys() == b.keys()
+            np.testing.assert_array_equal(a.pop("terminal_observation"), b.pop("terminal_observation"))
+            assert a == b
+    assert ended >= 2 * cfg.n_uavs  # the random arena's time limit and the scripted arenas' successes
+
+
+def test_step_infos_must_be_known():
+    with pytest.raises(ValueError, match="step_infos='sometimes'.*every_step.*episode_end"):
+        make_vec_env("roundup-3v1", step_infos="sometimes")
+
+
 def test_slot_order_is_arena_major():
     env = make_vec_env("roundup-4v1", n_envs=2, seed=0)
     obs = env.reset()

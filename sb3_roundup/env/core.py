@@ -171,7 +171,7 @@ class RoundupCore:
         truncated = ~terminated & (self.steps >= cfg.max_steps)
         return StepResult(rewards, terminated, truncated, newly_caught, terms)
 
-    def slot_infos(self, result: StepResult) -> list[dict[str, Any]]:
+    def slot_infos(self, result: StepResult, every_step: bool = True) -> list[dict[str, Any]]:
         """The info dict of every agent after ``step``: ``B * N`` dicts, slot ``k * N + i`` = agent i of arena k.
 
         ``is_success`` is true once every target of the arena is caught; ``targets_caught`` holds the
@@ -179,14 +179,24 @@ class RoundupCore:
         since reset. On an arena's last step, ``TimeLimit.truncated`` tells a time limit (SB3
         bootstraps through it) from a success, and ``team_episode`` carries the paper's team figures:
         ``r``, the episode reward summed over the UAVs, ``l``, the length, ``is_success``, ``n_caught``.
+
+        :param every_step: ``False`` leaves the dicts of arenas that go on empty and fills only those
+            of arenas whose episode ends this step, with every key above. SB3's monitors, its
+            success buffer and its replay buffers read infos only at an episode's end, so training
+            needs no more, and one dict per slot on every step is a sizeable part of a step with
+            thousands of arenas.
         """
         n = self.config.n_uavs
-        success = np.repeat(self.caught.all(axis=1), n).tolist()
-        steps = np.repeat(self.steps, n).tolist()
-        caught = self._caught_tuples(n)
-        infos = [
-            {"is_success": s, "targets_caught": c, "episode_step": t} for s, c, t in zip(success, caught, steps, strict=True)
-        ]
+        if every_step:
+            success = np.repeat(self.caught.all(axis=1), n).tolist()
+            steps = np.repeat(self.steps, n).tolist()
+            caught = self._caught_tuples(n)
+            infos = [
+                {"is_success": s, "targets_caught": c, "episode_step": t}
+                for s, c, t in zip(success, caught, steps, strict=True)
+            ]
+        else:
+            infos = [{} for _ in range(self.n_arenas * n)]
         for k in np.flatnonzero(result.terminated | result.truncated).tolist():
             team = {
                 "r": float(self.team_return[k]),
@@ -194,7 +204,10 @@ class RoundupCore:
                 "is_success": bool(result.terminated[k]),
                 "n_caught": int(self.caught[k].sum()),
             }
+            flags = tuple(bool(c) for c in self.caught[k].tolist())
             for info in infos[k * n : (k + 1) * n]:
+                if not every_step:
+                    info.update(is_success=bool(self.caught[k].all()), targets_caught=flags, episode_step=int(self.steps[k]))
                 info["TimeLimit.truncated"] = bool(result.truncated[k])
                 info["team_episode"] = dict(team)
         return infos

@@ -34,6 +34,7 @@ from sb3_roundup.env.core import RoundupCore
 from sb3_roundup.env.spaces import action_space, check_actions, observation_space
 
 BACKENDS = ("native", "supersuit")
+STEP_INFOS = ("every_step", "episode_end")
 
 
 class RoundupVecEnv(VecEnv):
@@ -42,6 +43,10 @@ class RoundupVecEnv(VecEnv):
     :param scenario: a preset name or a ``RoundupConfig``.
     :param n_arenas: B, how many arenas to step together.
     :param render_mode: ``None`` or ``"rgb_array"`` (frames of each arena via ``get_images``).
+    :param step_infos: ``"every_step"`` (default): every slot's info dict on every step, as
+        :meth:`RoundupCore.slot_infos` describes it. ``"episode_end"``: only the slots of arenas whose
+        episode ends this step get their dict (every key, ``terminal_observation`` included); the
+        others get an empty one. That is all SB3's training reads, so ``sb3-roundup train`` uses it.
     :param overrides: any ``RoundupConfig`` field.
     """
 
@@ -50,10 +55,14 @@ class RoundupVecEnv(VecEnv):
         scenario: str | RoundupConfig = "roundup-3v1",
         n_arenas: int = 1,
         render_mode: str | None = None,
+        step_infos: str = "every_step",
         **overrides: Any,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r} is invalid; allowed: None, 'rgb_array'")
+        if step_infos not in STEP_INFOS:
+            raise ValueError(f"step_infos={step_infos!r} is invalid; allowed: {list(STEP_INFOS)}")
+        self.step_infos = step_infos
         self.config = make_config(scenario, **overrides)
         self.core = RoundupCore(self.config, n_arenas)
         self.layout = self.core.layout
@@ -83,7 +92,7 @@ class RoundupVecEnv(VecEnv):
         result = self.core.step(self._actions.reshape(B, N))
         self._actions = None
         obs = self.core.observations()
-        infos = self.core.slot_infos(result)
+        infos = self.core.slot_infos(result, every_step=self.step_infos == "every_step")
         done_arenas = np.flatnonzero(result.terminated | result.truncated)
         if done_arenas.size:
             terminal = obs[done_arenas]  # a copy: obs is overwritten with the reset observations below
@@ -143,6 +152,7 @@ def make_vec_env(
     seed: int | None = None,
     backend: str = "native",
     render_mode: str | None = None,
+    step_infos: str = "every_step",
     **overrides: Any,
 ) -> VecEnv:
     """The parameter-shared SB3 view of ``n_envs`` arenas: ``n_envs * n_agents`` slots.
@@ -152,14 +162,18 @@ def make_vec_env(
     :param seed: if given, arena k is seeded with ``seed + k`` at the first ``reset()``.
     :param backend: ``"native"`` (fast, default) or ``"supersuit"`` (PettingZoo + SuperSuit).
     :param render_mode: ``None`` or ``"rgb_array"``.
+    :param step_infos: ``"every_step"`` or ``"episode_end"`` (:class:`RoundupVecEnv`). SuperSuit's view
+        builds its own infos on every step whichever is asked.
     :param overrides: any ``RoundupConfig`` field.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend={backend!r} is invalid; allowed: {list(BACKENDS)}")
     if not isinstance(n_envs, (int, np.integer)) or isinstance(n_envs, bool) or n_envs < 1:
         raise ValueError(f"n_envs={n_envs!r} is invalid: must be an integer >= 1 (the number of arenas)")
+    if step_infos not in STEP_INFOS:
+        raise ValueError(f"step_infos={step_infos!r} is invalid; allowed: {list(STEP_INFOS)}")
     if backend == "native":
-        env: VecEnv = RoundupVecEnv(scenario, n_arenas=int(n_envs), render_mode=render_mode, **overrides)
+        env: VecEnv = RoundupVecEnv(scenario, int(n_envs), render_mode, step_infos, **overrides)
     else:
         from sb3_roundup.env.supersuit_view import supersuit_vec_env
 

@@ -175,8 +175,9 @@ def run_folder_for(log_folder: str | Path, algo: str, env_id: str, uuid: bool = 
 
 def make_training_env(experiment: Experiment, seed: int, monitor_file: Path) -> VecEnv:
     """The vectorised env (``n_envs`` arenas, arena k seeded with seed + k) with a monitor log, its
-    observations shown through the block's ``view`` if it has one."""
-    env = make_vec_env(experiment.env_id, n_envs=experiment.n_envs, seed=seed, **experiment.env_kwargs)
+    observations shown through the block's ``view`` if it has one. Its info dicts are filled at
+    episode ends only, all that training reads."""
+    env = make_vec_env(experiment.env_id, experiment.n_envs, seed, step_infos="episode_end", **experiment.env_kwargs)
     env = VecMonitor(env, filename=str(monitor_file), info_keywords=("is_success",))
     return env if experiment.view is None else ViewedVecEnv(env, experiment.view)
 

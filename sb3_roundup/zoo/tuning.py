@@ -378,7 +378,7 @@ def check_enqueued(params: dict[str, Any], distributions: dict[str, BaseDistribu
 def _trial_env(experiment: Experiment, seed: int) -> VecEnv:
     """The training arenas of a trial (arena k seeded with seed + k, as ``make_training_env`` does),
     monitored in memory only: a study's hundreds of trials leave no monitor files."""
-    env = make_vec_env(experiment.env_id, n_envs=experiment.n_envs, seed=seed, **experiment.env_kwargs)
+    env = make_vec_env(experiment.env_id, experiment.n_envs, seed, step_infos="episode_end", **experiment.env_kwargs)
     return VecMonitor(env, info_keywords=("is_success",))
 
 
