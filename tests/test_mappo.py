@@ -13,6 +13,7 @@ from sb3_roundup.algorithms.rollout_buffer import ArenaRolloutBuffer
 from sb3_roundup.env.config import EASY_SETTING
 from sb3_roundup.env.views import VIEWS, ReductionView, ViewedVecEnv
 from sb3_roundup.evaluation import model_policy, random_policy, run_episodes
+from sb3_roundup.policies import attention
 from sb3_roundup.zoo.safe_load import load_model_file
 
 #: Rollouts of a few steps: tests of the machinery, not of learning.
@@ -156,6 +157,33 @@ def test_only_the_time_limit_is_bootstrapped_and_arenas_end_whole():
     del infos[1]["terminal_observation"]
     with pytest.raises(RuntimeError, match=r"slots \[1\] have no terminal_observation"):
         model._truncation_values(dones, infos, (3, 3))
+
+
+def test_update_folds_the_attention_and_updates_as_the_general_path(monkeypatch):
+    def one_update(fold_from):
+        monkeypatch.setattr(attention, "FOLD_FROM_TOKENS", fold_from)
+        model = model_on("roundup-6v2")  # 2 targets, 5 teammates, obstacles: enough tokens to fold
+        model.learn(model.n_steps * model.n_envs)  # one rollout, one update
+        return params(model)
+
+    folded, general = one_update(4), one_update(10**6)
+    assert folded.keys() == general.keys()
+    for name in folded:
+        th.testing.assert_close(folded[name], general[name], rtol=1e-4, atol=1e-5, msg=name)
+    # The update did move the weights (the check is not of two untrained models).
+    untrained = params(model_on("roundup-6v2"))
+    assert any(not th.equal(folded[name], untrained[name]) for name in folded if name.startswith("actor."))
+
+
+def test_mappo_train_folds_inside_and_acts_on_the_general_path():
+    model = model_on("roundup-6v2")
+    seen = []
+    attentions = [m for m in model.policy.modules() if isinstance(m, attention.SoftAttention)]
+    original = model._train_epochs
+    model._train_epochs = lambda: (seen.append([a.fold for a in attentions]), original())[1]
+    model.learn(model.n_steps * model.n_envs)
+    assert seen and all(all(flags) for flags in seen)
+    assert not any(a.fold for a in attentions)
 
 
 def test_save_load_round_trip(tmp_path):

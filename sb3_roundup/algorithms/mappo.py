@@ -19,6 +19,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecMonitor, is_vecenv_wrapp
 from sb3_roundup.algorithms.base import arena_structure
 from sb3_roundup.algorithms.rollout_buffer import ArenaRolloutBuffer
 from sb3_roundup.env.observation import ObservationLayout
+from sb3_roundup.policies.attention import SoftAttention, folding
 from sb3_roundup.policies.mappo import MAPPOPolicy
 
 SelfMAPPO = TypeVar("SelfMAPPO", bound="MAPPO")
@@ -291,7 +292,15 @@ class MAPPO(PPO):
 
     # ----------------------------------------------------------------- update
     def train(self) -> None:
-        """PPO's epochs over the rollout in minibatches of whole arena-steps (class docstring)."""
+        """PPO's epochs over the rollout in minibatches of whole arena-steps (class docstring).
+
+        Inside, each agent's attention over its own tokens is folded (:func:`~sb3_roundup.policies.attention.folding`:
+        the same function to rounding, with fewer products), as in GCMSA's updates;
+        collecting rollouts, acting and evaluating keep the general path."""
+        with folding([module for module in self.policy.modules() if isinstance(module, SoftAttention)]):
+            self._train_epochs()
+
+    def _train_epochs(self) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
