@@ -11,7 +11,7 @@ import torch as th
 import torch.nn.functional as F
 import yaml
 
-from sb3_roundup import GCMSA, MADDPG, make_vec_env
+from sb3_roundup import GCMSA, MADDPG, MAPPO, make_vec_env
 from sb3_roundup.policies.gcmsa import GCMSAActor
 from sb3_roundup.zoo import shipped
 from sb3_roundup.zoo.averaging import average_actor, averaged_model_path
@@ -134,8 +134,16 @@ def test_only_a_run_with_an_actor_to_start_from_may_train_nothing():
         TrainArgs(algo="gcmsa", env="roundup-6v2", n_timesteps=-5, init_actor="a.zip")
 
 
-def test_the_averaged_actor_is_the_mean_of_the_checkpoints_actors(tmp_path):
-    model, _ = saved(GCMSA, "roundup-4v1", tmp_path)
+@pytest.mark.parametrize("algo", [GCMSA, MAPPO])
+def test_the_averaged_actor_is_the_mean_of_the_checkpoints_actors(tmp_path, algo):
+    if algo is MAPPO:  # on-policy: no target actor
+        model = MAPPO(
+            "MlpPolicy", make_vec_env("roundup-4v1", n_envs=2, seed=0, max_steps=20), seed=0, n_steps=8, batch_size=8
+        )
+        model.learn(64)
+    else:
+        model, _ = saved(algo, "roundup-4v1", tmp_path)
+    algo_name = algo.__name__.lower()
     run = tmp_path / "run"
     (run / "checkpoints").mkdir(parents=True)
     first = {name: value.clone() for name, value in model.actor.state_dict().items()}
@@ -146,20 +154,23 @@ def test_the_averaged_actor_is_the_mean_of_the_checkpoints_actors(tmp_path):
     model.save(run / "checkpoints" / "rl_model_200_steps.zip")
     model.save(run / "roundup-4v1.zip")
     with pytest.raises(ValueError, match=r"1 checkpoint\(s\) from 150 agent-steps on \(it has \[100, 200\]\)"):
-        average_actor(run, "gcmsa", "roundup-4v1", 150)
-    path = average_actor(run, "gcmsa", "roundup-4v1", 100)
+        average_actor(run, algo_name, "roundup-4v1", 150)
+    path = average_actor(run, algo_name, "roundup-4v1", 100)
     assert path == averaged_model_path(run, "roundup-4v1", 100)
-    averaged = GCMSA.load(path)
+    averaged = algo.load(path)
     floating = [name for name, value in first.items() if value.is_floating_point()]
     assert floating
     for name, value in averaged.actor.state_dict().items():
         expected = first[name] + 0.5 if name in floating and name in dict(model.actor.named_parameters()) else first[name]
         assert th.allclose(value, expected, atol=1e-6), name
-        assert th.equal(averaged.actor_target.state_dict()[name], value), name
+        if averaged.actor_target is not None:
+            assert th.equal(averaged.actor_target.state_dict()[name], value), name
     stamp = path.stat().st_mtime_ns
-    assert average_actor(run, "gcmsa", "roundup-4v1", 100) == path and path.stat().st_mtime_ns == stamp  # kept, not rewritten
+    assert (
+        average_actor(run, algo_name, "roundup-4v1", 100) == path and path.stat().st_mtime_ns == stamp
+    )  # kept, not rewritten
     with pytest.raises(ValueError, match="no final model"):
-        average_actor(tmp_path / "elsewhere", "gcmsa", "roundup-4v1", 100)
+        average_actor(tmp_path / "elsewhere", algo_name, "roundup-4v1", 100)
 
 
 def test_the_card_and_benchmark_row_of_a_stage_2_model_count_its_first_stage(tmp_path, monkeypatch):

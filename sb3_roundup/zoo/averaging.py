@@ -38,8 +38,8 @@ def averaged_model_path(run: Path, env_id: str, from_steps: int) -> Path:
 
 
 def average_actor(run: str | Path, algo: str, env_id: str, from_steps: int) -> Path:
-    """Save the run's final model with its actor (and actor target) replaced by the mean of the
-    actors of its checkpoints from ``from_steps`` agent-steps on; return its path
+    """Save the run's final model with its actor (and actor target, where it has one: not MAPPO)
+    replaced by the mean of the actors of its checkpoints from ``from_steps`` agent-steps on; return its path
     (:func:`averaged_model_path`). An averaged model already there is kept, not rewritten: the
     checkpoints it averages do not change once written.
 
@@ -68,6 +68,7 @@ def average_actor(run: str | Path, algo: str, env_id: str, from_steps: int) -> P
     }
     model = load_saved(cls, final, "model")
     model.actor.load_state_dict(mean)
-    model.actor_target.load_state_dict(mean)
+    if model.actor_target is not None:
+        model.actor_target.load_state_dict(mean)
     model.save(out)
     return out
