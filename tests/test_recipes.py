@@ -26,7 +26,7 @@ CHEAP = {"n_envs": 2, "buffer_size": 4000, "learning_starts": 100, "batch_size":
 def test_every_shipped_recipe_loads_and_names_its_rows():
     known = load_recipes()
     assert {"gcmsa-no-consistency", "gcmsa-4v1-view", "gcmsa-no-consistency-4v1-view", "maddpg-4v1-view"} <= set(known)
-    assert {"td3-4v1-view", "scripted", "random", "gcmsa-curriculum", "gcmsa-rehearsal"} <= set(known)
+    assert {"td3-4v1-view", "mappo-4v1-view", "scripted", "random", "gcmsa-curriculum", "gcmsa-rehearsal"} <= set(known)
     assert known["maddpg"].description == "maddpg, trained on the preset"  # a plain algorithm is a recipe
     assert known["maddpg-4v1-view"].description == "maddpg, 4v1 actor + view as-4v1"
     assert known["td3-4v1-view"].view == VIEWS["as-4v1"] and not known["scripted"].trained
@@ -35,7 +35,7 @@ def test_every_shipped_recipe_loads_and_names_its_rows():
 
 
 def test_the_4v1_view_recipes_train_4v1_for_the_presets_budget_in_episodes_alike():
-    views = [get_recipe(f"{name}-4v1-view") for name in ("gcmsa", "gcmsa-no-consistency", "maddpg", "td3")]
+    views = [get_recipe(f"{name}-4v1-view") for name in ("gcmsa", "gcmsa-no-consistency", "maddpg", "td3", "mappo")]
     for recipe in views:
         for preset in ("roundup-6v2", "roundup-8v2"):
             (stage,) = plan(recipe, preset, 0, None)
