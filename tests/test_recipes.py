@@ -51,6 +51,7 @@ def test_the_4v1_view_recipes_train_4v1_for_the_presets_budget_in_episodes_alike
 def test_curricula_keep_the_presets_budget_in_episodes():
     assert get_recipe("gcmsa-curriculum").budgets("roundup-6v2") == (400_000, 1_800_000)
     assert get_recipe("gcmsa-curriculum").budgets("roundup-8v2") == (400_000, 2_400_000)
+    assert get_recipe("mappo-curriculum").budgets("roundup-6v2") == (400_000, 1_800_000)
     rehearsal = get_recipe("gcmsa-rehearsal")
     assert rehearsal.budgets("roundup-6v2") == (400_000, 600_000, 1_200_000)
     assert rehearsal.stage_hyperparams(1) == {"critic_warmup": 3000, "actor_anchor": 0.3}

@@ -122,6 +122,21 @@ def test_critic_warmup_trains_the_critic_and_its_target_alone_then_both():
         GCMSA("MlpPolicy", make_vec_env("roundup-3v1", n_envs=2, seed=0), critic_warmup=-1)
 
 
+def test_a_mappo_actor_carries_its_mean_and_its_spread_to_a_larger_team(tmp_path):
+    source = MAPPO("MlpPolicy", make_vec_env("roundup-4v1", n_envs=2, seed=0, max_steps=20), seed=0, n_steps=8, batch_size=8)
+    with th.no_grad():
+        source.policy.log_std.fill_(-1.3)
+    source.save(tmp_path / "source.zip")
+    model = MAPPO("MlpPolicy", make_vec_env("roundup-6v2", n_envs=2, seed=0, max_steps=20), seed=1, n_steps=8, batch_size=8)
+    value_before = {name: v.clone() for name, v in model.policy.value.state_dict().items()}
+    transfer_actor(model, tmp_path / "source.zip")
+    for name, value in source.actor.state_dict().items():
+        assert th.equal(model.actor.state_dict()[name], value), name
+    assert th.equal(model.policy.log_std, th.full_like(model.policy.log_std, -1.3))
+    for name, value in model.policy.value.state_dict().items():  # the value starts fresh
+        assert th.equal(value, value_before[name]), name
+
+
 def test_init_actor_and_trained_agent_exclude_each_other():
     with pytest.raises(ValueError, match="--init-actor and --trained-agent exclude each other"):
         TrainArgs(algo="gcmsa", env="roundup-6v2", init_actor="a.zip", trained_agent="b.zip")

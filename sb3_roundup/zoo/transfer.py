@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import torch as th
+
 from sb3_roundup.algorithms.base import CentralisedOffPolicyAlgorithm
 from sb3_roundup.zoo.models import load_saved
 
@@ -23,7 +25,9 @@ ACTOR_SEMANTICS = ("n_heads",)
 
 def transfer_actor(model: CentralisedOffPolicyAlgorithm, source_path: str | Path) -> int:
     """Copy the actor of the model saved at ``source_path`` into ``model``'s actor, actor target and, with
-    ``actor_anchor``, the frozen copy the actor loss keeps it near.
+    ``actor_anchor``, the frozen copy the actor loss keeps it near. A Gaussian policy's learned log
+    standard deviation (MAPPO's ``log_std``) is part of its actor and is copied too: without it the
+    carried actor would explore again at the initial spread, far from what it had learnt.
 
     :return: the agent-steps the source was trained for (for the run's budget).
     :raises ValueError: if the source is missing, of another algorithm, or its actor is shaped
@@ -53,4 +57,8 @@ def transfer_actor(model: CentralisedOffPolicyAlgorithm, source_path: str | Path
     for actor in (model.actor, model.actor_target, model.anchor_actor):
         if actor is not None:  # (the anchor exists with the actor_anchor hyperparameter)
             actor.load_state_dict(weights)
+    log_std = getattr(source.policy, "log_std", None)
+    if isinstance(log_std, th.nn.Parameter):
+        with th.no_grad():
+            model.policy.log_std.copy_(log_std)  # (the same algorithm and action space: the same shape)
     return int(source.num_timesteps)
