@@ -322,6 +322,24 @@ def test_a_score_record_scores_its_model_by_content_not_by_file_time(tmp_path):
     assert current(record, model)  # a run kept without its model
 
 
+def test_compare_plots_the_targets_rounded_up_where_there_are_two(tmp_path):
+    from sb3_roundup.zoo.compare import RecipeResult, _write_figures
+    from sb3_roundup.zoo.recipes import get_recipe
+
+    def curve(caught):
+        steps = np.array([100, 200])
+        return {"timesteps": steps, "success": np.zeros(2), "team_reward": np.zeros(2), "targets_caught": np.array(caught)}
+
+    learned = RecipeResult(get_recipe("mappo"), curves=[curve([0.2, 0.9]), curve([0.1, 1.3])], curve_env="roundup-6v2")
+    viewed = RecipeResult(get_recipe("mappo-4v1-view"), curves=[curve([0.5, 1.0])], curve_env="roundup-4v1")
+    for env_id, out in (("roundup-6v2", tmp_path / "two"), ("roundup-3v1", tmp_path / "one")):
+        out.mkdir()
+        _write_figures(out, env_id, [learned, viewed] if env_id == "roundup-6v2" else [learned])
+    assert (tmp_path / "two" / "fig13_targets_caught.png").stat().st_size > 0
+    assert (tmp_path / "two" / "fig13_success.png").exists() and (tmp_path / "one" / "fig13_success.png").exists()
+    assert not (tmp_path / "one" / "fig13_targets_caught.png").exists()  # one target: success says it all
+
+
 def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):
     from sb3_roundup.zoo.compare import compare
     from sb3_roundup.zoo.intervals import mean_interval

@@ -49,7 +49,7 @@ class RecipeResult:
     team_reward: list[float] = field(default_factory=list)
     runs: list[str] = field(default_factory=list)
     run_keys: list[str] = field(default_factory=list)
-    curves: list[dict[str, np.ndarray]] = field(default_factory=list)  # per seed: timesteps, success, team_reward
+    curves: list[dict[str, np.ndarray]] = field(default_factory=list)  # per seed: plotting.learning_curve
     interval: tuple[float, float, float] | None = None  # a controller's (Wilson) or a test record's success
     curve_env: str | None = None  # where the curves were trained (a 4v1-view recipe: roundup-4v1)
 
@@ -312,4 +312,23 @@ def _write_figures(out: Path, env_id: str, results: list[RecipeResult]) -> None:
         f"Fig. 13: success rate over training, {env_id}",
         lines=controllers,
     )
-    print(f"wrote {out / 'table.md'}, {out / 'fig12_team_reward.png'}, {out / 'fig13_success.png'}")
+    written = [out / "table.md", out / "fig12_team_reward.png", out / "fig13_success.png"]
+    n_targets = make_config(env_id).n_targets
+    # Two targets: the mean number rounded up shows progress before both are caught in one episode.
+    caught = {
+        (r.name if r.curve_env in (None, env_id) else f"{r.name} (trained on {r.curve_env})"): r.curves
+        for r in results
+        if r.curves
+        and make_config(r.curve_env or env_id).n_targets == n_targets
+        and all(np.isfinite(c["targets_caught"]).all() for c in r.curves)
+    }
+    if n_targets > 1 and caught:
+        written.append(out / "fig13_targets_caught.png")
+        plot_curves(
+            written[-1],
+            caught,
+            "targets_caught",
+            f"targets rounded up per episode, of {n_targets} (training-time evaluations)",
+            f"targets rounded up over training, {env_id}",
+        )
+    print(f"wrote {', '.join(map(str, written))}")
