@@ -18,20 +18,21 @@ hyperparams:
 args:
   algo: gcmsa
   env: roundup-3v1
-  n_timesteps: 400000
-  seed: 1
-  log_folder: /work/runs/tuned400
+  n_timesteps: 1200000
+  seed: 0
+  log_folder: results
   hyperparams: {}
   env_kwargs: {}
   hyperparams_folder: null
-  eval_freq: 100000
+  eval_freq: 120000
   eval_episodes: 50
   n_eval_envs: 50
-  save_freq: 50000
+  save_freq: 100000
   save_replay_buffer: true
   trained_agent: null
+  init_actor: null
   tensorboard_log: null
-  progress: false
+  progress: null
   device: cpu
   torch_threads: 1
   verbose: 1
