@@ -1,0 +1,2 @@
+success_rate: 0.04
+timesteps: 1440000
