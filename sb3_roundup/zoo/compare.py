@@ -328,7 +328,7 @@ def _write_figures(out: Path, env_id: str, results: list[RecipeResult]) -> None:
             written[-1],
             caught,
             "targets_caught",
-            f"targets rounded up per episode, of {n_targets} (training-time evaluations)",
+            f"targets rounded up per episode (of {n_targets})",
             f"targets rounded up over training, {env_id}",
         )
     print(f"wrote {', '.join(map(str, written))}")
