@@ -1,0 +1,2 @@
+success_rate: 0.08
+timesteps: 2240000
