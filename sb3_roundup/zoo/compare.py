@@ -288,12 +288,13 @@ def _write_table(out: Path, env_id: str, results: list[RecipeResult], split: str
     print("\n".join(lines))
 
 
+def _curve_label(result: RecipeResult, env_id: str) -> str:
+    """A recipe's name in the figures, with the preset its curves were trained on where that is another."""
+    return result.name if result.curve_env in (None, env_id) else f"{result.name} (trained on {result.curve_env})"
+
+
 def _write_figures(out: Path, env_id: str, results: list[RecipeResult]) -> None:
-    trained = {
-        (r.name if r.curve_env in (None, env_id) else f"{r.name} (trained on {r.curve_env})"): r.curves
-        for r in results
-        if r.curves
-    }
+    trained = {_curve_label(r, env_id): r.curves for r in results if r.curves}
     if not trained:
         return
     controllers = {r.name: r.success[0] for r in results if not r.recipe.trained}
@@ -316,7 +317,7 @@ def _write_figures(out: Path, env_id: str, results: list[RecipeResult]) -> None:
     n_targets = make_config(env_id).n_targets
     # Two targets: the mean number rounded up shows progress before both are caught in one episode.
     caught = {
-        (r.name if r.curve_env in (None, env_id) else f"{r.name} (trained on {r.curve_env})"): r.curves
+        _curve_label(r, env_id): r.curves
         for r in results
         if r.curves
         and make_config(r.curve_env or env_id).n_targets == n_targets
