@@ -52,6 +52,10 @@ def test_curricula_keep_the_presets_budget_in_episodes():
     assert get_recipe("gcmsa-curriculum").budgets("roundup-6v2") == (400_000, 1_800_000)
     assert get_recipe("gcmsa-curriculum").budgets("roundup-8v2") == (400_000, 2_400_000)
     assert get_recipe("mappo-curriculum").budgets("roundup-6v2") == (400_000, 1_800_000)
+    mappo_rehearsal = get_recipe("mappo-rehearsal")
+    assert mappo_rehearsal.budgets("roundup-6v2") == (400_000, 600_000, 1_200_000)
+    assert [stage.start for stage in mappo_rehearsal.stages] == [None, "actor", "model"]
+    assert mappo_rehearsal.stages[1].env_kwargs == {"arena_size": 2500.0}
     rehearsal = get_recipe("gcmsa-rehearsal")
     assert rehearsal.budgets("roundup-6v2") == (400_000, 600_000, 1_200_000)
     assert rehearsal.stage_hyperparams(1) == {"critic_warmup": 3000, "actor_anchor": 0.3}
