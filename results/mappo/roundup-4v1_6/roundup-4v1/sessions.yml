@@ -1,0 +1,6 @@
+- steps_from: 0
+  steps_to: 409600
+  wall_seconds: 119.4
+  machine: AMD EPYC, 2 cores
+  torch_threads: 1
+  device: cpu
