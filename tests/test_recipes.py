@@ -56,6 +56,9 @@ def test_curricula_keep_the_presets_budget_in_episodes():
     assert mappo_rehearsal.budgets("roundup-6v2") == (400_000, 600_000, 1_200_000)
     assert [stage.start for stage in mappo_rehearsal.stages] == [None, "actor", "model"]
     assert mappo_rehearsal.stages[1].env_kwargs == {"arena_size": 2500.0}
+    open_arena = get_recipe("mappo-open-arena-curriculum")
+    assert open_arena.budgets("roundup-6v2") == (800_000, 1_200_000)
+    assert open_arena.stages[0].env_kwargs == {"arena_size": 4000.0}
     rehearsal = get_recipe("gcmsa-rehearsal")
     assert rehearsal.budgets("roundup-6v2") == (400_000, 600_000, 1_200_000)
     assert rehearsal.stage_hyperparams(1) == {"critic_warmup": 3000, "actor_anchor": 0.3}
