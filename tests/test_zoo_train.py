@@ -291,7 +291,7 @@ def test_evaluate_enjoy_compare_and_plot_a_trained_run(tmp_path, capsys):
     (tmp_path / "bad.zip").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="bad.zip cannot be loaded as MADDPG"):
         load_for_scenario("maddpg", tmp_path / "bad.zip", "roundup-3v1")
-    with pytest.raises(ValueError, match=r"observation layout"):
+    with pytest.raises(ValueError, match=r"layout 1 target, 2 teammates, 1 obstacle per UAV; roundup-6v2 has 2 targets, 5 teammates, 1 obstacle"):
         load_for_scenario("maddpg", tmp_path / "maddpg" / "roundup-3v1_1" / "roundup-3v1.zip", "roundup-6v2")
 
     if importlib.util.find_spec("onnxruntime") is not None:

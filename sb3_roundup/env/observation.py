@@ -100,6 +100,11 @@ class ObservationLayout:
         """Column of ``field`` inside a token of ``block`` (e.g. ``("targets", "known")``)."""
         return getattr(self, block).fields.index(field)
 
+    def describe(self) -> str:
+        """The token counts in words, for error messages: ``"2 targets, 5 teammates, 1 obstacle"``."""
+        counts = ((self.targets.count, "target"), (self.teammates.count, "teammate"), (self.obstacles.count, "obstacle"))
+        return ", ".join(f"{count} {noun}{'' if count == 1 else 's'}" for count, noun in counts)
+
 
 @functools.lru_cache(maxsize=16)
 def teammate_index(n_uavs: int) -> np.ndarray:

@@ -111,7 +111,10 @@ def load_for_scenario(
     seen = env_id if shown is None else f"{env_id} through the view {shown.describe()}"
     trained = getattr(model, "obs_layout", None)
     if trained is not None and trained != layout:
-        raise ValueError(f"{path} was trained with observation layout {trained}; {seen} has {layout}")
+        raise ValueError(
+            f"{path} was trained with observation layout {trained.describe()} per UAV; {seen} has {layout.describe()}. "
+            "A model plays the layout it trained on; a roundup-4v1 model plays the two-target presets through --view as-4v1"
+        )
     if model.observation_space.shape != (layout.size,):
         raise ValueError(
             f"{path} was trained on observations of shape {model.observation_space.shape}; {seen} has ({layout.size},)"
