@@ -291,7 +291,8 @@ def test_evaluate_enjoy_compare_and_plot_a_trained_run(tmp_path, capsys):
     (tmp_path / "bad.zip").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="bad.zip cannot be loaded as MADDPG"):
         load_for_scenario("maddpg", tmp_path / "bad.zip", "roundup-3v1")
-    with pytest.raises(ValueError, match=r"layout 1 target, 2 teammates, 1 obstacle per UAV; roundup-6v2 has 2 targets, 5 teammates, 1 obstacle"):
+    counts = r"layout 1 target, 2 teammates, 1 obstacle per UAV; roundup-6v2 has 2 targets, 5 teammates, 1 obstacle"
+    with pytest.raises(ValueError, match=counts):
         load_for_scenario("maddpg", tmp_path / "maddpg" / "roundup-3v1_1" / "roundup-3v1.zip", "roundup-6v2")
 
     if importlib.util.find_spec("onnxruntime") is not None:
@@ -326,18 +327,51 @@ def test_compare_plots_the_targets_rounded_up_where_there_are_two(tmp_path):
     from sb3_roundup.zoo.compare import RecipeResult, _write_figures
     from sb3_roundup.zoo.recipes import get_recipe
 
-    def curve(caught):
+    def curve(caught, wall=(60.0, 120.0)):
         steps = np.array([100, 200])
-        return {"timesteps": steps, "success": np.zeros(2), "team_reward": np.zeros(2), "targets_caught": np.array(caught)}
+        return {
+            "timesteps": steps,
+            "success": np.zeros(2),
+            "team_reward": np.zeros(2),
+            "targets_caught": np.array(caught),
+            "wall_seconds": np.array(wall),
+        }
 
     learned = RecipeResult(get_recipe("mappo"), curves=[curve([0.2, 0.9]), curve([0.1, 1.3])], curve_env="roundup-6v2")
-    viewed = RecipeResult(get_recipe("mappo-4v1-view"), curves=[curve([0.5, 1.0])], curve_env="roundup-4v1")
+    untimed = [curve([0.5, 1.0], wall=(np.nan, np.nan))]  # a run from before runs kept a training log
+    viewed = RecipeResult(get_recipe("mappo-4v1-view"), curves=untimed, curve_env="roundup-4v1")
     for env_id, out in (("roundup-6v2", tmp_path / "two"), ("roundup-3v1", tmp_path / "one")):
         out.mkdir()
         _write_figures(out, env_id, [learned, viewed] if env_id == "roundup-6v2" else [learned])
     assert (tmp_path / "two" / "fig13_targets_caught.png").stat().st_size > 0
     assert (tmp_path / "two" / "fig13_success.png").exists() and (tmp_path / "one" / "fig13_success.png").exists()
     assert not (tmp_path / "one" / "fig13_targets_caught.png").exists()  # one target: success says it all
+    assert (tmp_path / "two" / "fig13_success_wall_time.png").stat().st_size > 0  # the timed recipes only
+
+
+def test_a_runs_wall_clock_adds_up_its_sessions_and_places_each_evaluation(tmp_path):
+    import gzip
+
+    from sb3_roundup.zoo.plotting import learning_curve
+    from sb3_roundup.zoo.training_log import wall_clock
+
+    header = "time/total_timesteps,time/time_elapsed,train/loss\n"
+    (tmp_path / "0.progress.csv.gz").write_bytes(gzip.compress((header + "100,10,1.0\n200,20,0.5\n").encode()))
+    (tmp_path / "1.progress.csv").write_text(header + "300,5,0.4\n,,0.3\n400,15,0.2\n")  # resumed: its clock restarts
+    steps, seconds = wall_clock(tmp_path)
+    assert steps.tolist() == [100, 200, 300, 400] and seconds.tolist() == [10, 20, 25, 35]
+    np.savez(
+        tmp_path / "evaluations.npz",
+        timesteps=np.array([150, 400]),
+        successes=np.zeros((2, 3)),
+        team_rewards=np.zeros((2, 3)),
+    )
+    assert learning_curve(tmp_path)["wall_seconds"].tolist() == [15.0, 35.0]
+    for name in ("0.progress.csv.gz", "1.progress.csv"):
+        (tmp_path / name).unlink()
+    assert np.isnan(learning_curve(tmp_path)["wall_seconds"]).all()  # no training log: no wall time
+    with pytest.raises(ValueError, match="no <k>.progress.csv"):
+        wall_clock(tmp_path)
 
 
 def test_compare_trains_what_is_missing_then_reuses_it(tmp_path):

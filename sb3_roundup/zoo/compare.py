@@ -314,6 +314,19 @@ def _write_figures(out: Path, env_id: str, results: list[RecipeResult]) -> None:
         lines=controllers,
     )
     written = [out / "table.md", out / "fig12_team_reward.png", out / "fig13_success.png"]
+    # Over wall time too, for the recipes whose every run kept a training log.
+    timed = {label: curves for label, curves in trained.items() if all(np.isfinite(c["wall_seconds"]).all() for c in curves)}
+    if timed:
+        written.append(out / "fig13_success_wall_time.png")
+        plot_curves(
+            written[-1],
+            timed,
+            "success",
+            "success rate (training-time evaluations)",
+            f"Fig. 13 over wall time, {env_id} (a curriculum: its last stage's)",
+            lines=controllers,
+            x="wall_seconds",
+        )
     n_targets = make_config(env_id).n_targets
     # Two targets: the mean number rounded up shows progress before both are caught in one episode.
     caught = {

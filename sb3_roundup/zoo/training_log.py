@@ -80,6 +80,30 @@ def read_training_log(run: str | Path) -> dict[str, np.ndarray]:
     return {key: np.array([number(row.get(key)) for row in rows]) for key in keys}
 
 
+def wall_clock(run: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """``(agent-steps, wall seconds)`` of a run's training log rows, the seconds counted over all its
+    sessions: each session's ``time/time_elapsed`` (SB3's, from that session's start) after the ended
+    sessions' last. A run that starts from another's model begins at that model's agent-steps.
+
+    :raises ValueError: for a run without a training log, or one that logged no ``time/time_elapsed``.
+    """
+    files = sorted([*Path(run).glob("*.progress.csv"), *Path(run).glob("*.progress.csv.gz")], key=session_index)
+    if not files:
+        raise ValueError(f"{run} has no <k>.progress.csv: not a run folder, or trained before runs kept a training log")
+    steps: list[float] = []
+    seconds: list[float] = []
+    offset = 0.0
+    for path in files:
+        rows = list(csv.DictReader(io.StringIO(read_csv_text(path), newline="")))
+        timed = [(float(r[STEPS]), float(r["time/time_elapsed"])) for r in rows if r.get(STEPS) and r.get("time/time_elapsed")]
+        steps += [step for step, _ in timed]
+        seconds += [offset + elapsed for _, elapsed in timed]
+        offset = seconds[-1] if seconds else offset
+    if not steps:
+        raise ValueError(f"{run}'s training log has no time/time_elapsed rows")
+    return np.array(steps), np.array(seconds)
+
+
 def plot_metrics(runs: list[str | Path], metrics: list[str], out: str | Path) -> Path:
     """One panel per metric over agent-steps, one line per run, as a PNG at ``out``."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg

@@ -193,6 +193,7 @@ def sample_mappo_params(trial: Trial) -> dict[str, Any]:
     n_heads = trial.suggest_categorical("n_heads", N_HEADS)
     hidden = trial.suggest_categorical("hidden", GCMSA_HIDDEN)
     log_std_init = trial.suggest_float("log_std_init", -1.5, 0.0)
+    policy_kwargs = f"dict(embed_dim={embed_dim}, n_heads={n_heads}, net_arch=[{hidden}], log_std_init={log_std_init})"
     return {
         "n_envs": n_envs,
         "learning_rate": _learning_rate(trial),
@@ -203,9 +204,7 @@ def sample_mappo_params(trial: Trial) -> dict[str, Any]:
         "gae_lambda": trial.suggest_categorical("gae_lambda", (0.9, 0.95, 0.98)),
         "clip_range": trial.suggest_categorical("clip_range", (0.1, 0.2, 0.3)),
         "ent_coef": trial.suggest_float("ent_coef", 1e-6, 1e-2, log=True),
-        "policy_kwargs": (
-            f"dict(embed_dim={embed_dim}, n_heads={n_heads}, net_arch=[{hidden}], log_std_init={log_std_init})"
-        ),
+        "policy_kwargs": policy_kwargs,
     }
 
 
