@@ -1,0 +1,2 @@
+success_rate: 0.38
+timesteps: 641024
