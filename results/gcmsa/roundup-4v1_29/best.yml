@@ -1,0 +1,2 @@
+success_rate: 1.0
+timesteps: 480000

@@ -1,0 +1,2 @@
+success_rate: 0.02
+timesteps: 3600000
