@@ -4,3 +4,9 @@
   machine: AMD EPYC, 2 cores
   torch_threads: 1
   device: cpu
+- steps_from: 9369600
+  steps_to: 11635200
+  wall_seconds: 889.2
+  machine: AMD EPYC, 2 cores
+  torch_threads: 1
+  device: cpu
