@@ -1,0 +1,2 @@
+success_rate: 0.98
+timesteps: 320000

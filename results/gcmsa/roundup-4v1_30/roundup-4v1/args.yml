@@ -1,0 +1,24 @@
+algo: gcmsa
+env: roundup-4v1
+n_timesteps: 1600000
+seed: 0
+log_folder: results
+hyperparams:
+  alpha: 0.0
+  lambda_scd: 0.0
+  beta: 0.0
+env_kwargs: {}
+hyperparams_folder: null
+eval_freq: 160000
+eval_episodes: 50
+n_eval_envs: 50
+save_freq: 100000
+save_replay_buffer: true
+trained_agent: null
+init_actor: null
+tensorboard_log: null
+progress: null
+device: cpu
+torch_threads: 1
+verbose: 1
+uuid: false
