@@ -61,11 +61,20 @@ def read_csv_text(path: Path) -> str:
     return (gzip.decompress(data) if path.suffix == ".gz" else data).decode()
 
 
-def read_training_log(run: str | Path) -> dict[str, np.ndarray]:
-    """Every session's logged metrics of a run, in order, as columns (NaN where a row lacks a key)."""
+def progress_files(run: str | Path) -> list[Path]:
+    """A run's ``<k>.progress.csv`` (or ``.csv.gz``) files, in session order.
+
+    :raises ValueError: for a run without any.
+    """
     files = sorted([*Path(run).glob("*.progress.csv"), *Path(run).glob("*.progress.csv.gz")], key=session_index)
     if not files:
         raise ValueError(f"{run} has no <k>.progress.csv: not a run folder, or trained before runs kept a training log")
+    return files
+
+
+def read_training_log(run: str | Path) -> dict[str, np.ndarray]:
+    """Every session's logged metrics of a run, in order, as columns (NaN where a row lacks a key)."""
+    files = progress_files(run)
     rows: list[dict[str, str]] = []
     for path in files:
         rows += list(csv.DictReader(io.StringIO(read_csv_text(path), newline="")))
@@ -87,9 +96,7 @@ def wall_clock(run: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
     :raises ValueError: for a run without a training log, or one that logged no ``time/time_elapsed``.
     """
-    files = sorted([*Path(run).glob("*.progress.csv"), *Path(run).glob("*.progress.csv.gz")], key=session_index)
-    if not files:
-        raise ValueError(f"{run} has no <k>.progress.csv: not a run folder, or trained before runs kept a training log")
+    files = progress_files(run)
     steps: list[float] = []
     seconds: list[float] = []
     offset = 0.0
