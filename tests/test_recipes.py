@@ -59,6 +59,12 @@ def test_curricula_keep_the_presets_budget_in_episodes():
     open_arena = get_recipe("mappo-open-arena-curriculum")
     assert open_arena.budgets("roundup-6v2") == (800_000, 1_200_000)
     assert open_arena.stages[0].env_kwargs == {"arena_size": 4000.0}
+    discovery = get_recipe("mappo-curriculum-discovery")
+    assert discovery.budgets("roundup-6v2") == (400_000, 1_800_000)
+    assert discovery.stages[1].env_kwargs == {"reward_discovery": 5.0}
+    # The same roundup-4v1 stage as mappo-curriculum: one run serves both recipes.
+    curriculum = get_recipe("mappo-curriculum")
+    assert plan(discovery, "roundup-6v2", 0, None)[0].key == plan(curriculum, "roundup-6v2", 0, None)[0].key
     rehearsal = get_recipe("gcmsa-rehearsal")
     assert rehearsal.budgets("roundup-6v2") == (400_000, 600_000, 1_200_000)
     assert rehearsal.stage_hyperparams(1) == {"critic_warmup": 3000, "actor_anchor": 0.3}

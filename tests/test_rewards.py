@@ -125,3 +125,27 @@ def test_scripted_catchers_earn_no_less_shaping_after_the_first_catch(scenario):
     assert len(windows) >= 10  # enough episodes catch one target and go on for 10 steps
     before, after = np.mean(windows, axis=0)
     assert after >= before, (before, after)
+
+
+def test_discovery_pays_the_team_once_per_target_first_detected():
+    # UAV 0 flies east towards target 0, just out of detection range; target 1 is far away.
+    cfg = make_config("roundup-3v1", n_targets=2, reward_discovery=5.0)
+    start = {
+        "uav_positions": [[1000.0, 1000.0], [200.0, 200.0], [200.0, 2300.0]],
+        "uav_headings": [0.0, 0.0, 0.0],
+        "target_positions": [[1000.0 + cfg.detection_range + 10.0, 1000.0], [2300.0, 2300.0]],
+        "target_headings": [np.pi, 0.0],
+    }
+    core = RoundupCore(cfg, 1)
+    core.reset_arenas([0], seeds=[0], options=[start])
+    assert not core.known.any()
+    first = core.step(np.zeros((1, 3)))
+    assert core.known[0].tolist() == [True, False]
+    assert first.reward_terms["discovery"][0].tolist() == [1.0, 1.0, 1.0]  # the whole team, once
+    second = core.step(np.zeros((1, 3)))
+    assert second.reward_terms["discovery"][0].tolist() == [0.0, 0.0, 0.0]  # known stays known: no second pay
+
+    paper = RoundupCore(make_config("roundup-3v1", n_targets=2), 1)
+    paper.reset_arenas([0], seeds=[0], options=[start])
+    plain = paper.step(np.zeros((1, 3)))
+    np.testing.assert_allclose(first.rewards - plain.rewards, 5.0)  # the weight, on top of the paper's reward

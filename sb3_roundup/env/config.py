@@ -51,6 +51,9 @@ class RoundupConfig:
     :param reward_boundary: delta of Eq. 19, the weight of the boundary penalty r_bou (Eq. 17).
     :param reward_collision: penalty per step for touching an obstacle or another UAV.
     :param reward_success: team reward for each target rounded up (the flag * 10 of Eq. 18-19).
+    :param reward_discovery: team reward for each target first detected (not in the paper; 0 keeps
+        its reward). The paper's terms pay nothing for finding a second target while the first is
+        pursued; this pays the search itself.
     """
 
     arena_size: float = 2500.0
@@ -81,6 +84,7 @@ class RoundupConfig:
     reward_boundary: float = 0.5
     reward_collision: float = 0.5
     reward_success: float = 10.0
+    reward_discovery: float = 0.0
 
     def __post_init__(self) -> None:
         if self.interception_radius is None:
@@ -133,6 +137,7 @@ class RoundupConfig:
             "reward_boundary",
             "reward_collision",
             "reward_success",
+            "reward_discovery",
         )
         for name in non_negative:
             value = getattr(self, name)

@@ -160,11 +160,14 @@ class RoundupCore:
             self.target_pos, self.target_heading, position, self.obstacle_pos, self.caught, noise, cfg
         )
         self.steps += 1
+        known_before = self.known.copy()
         self._update_detection()
 
         active = ~self.caught
         newly_caught = active & self.success_mask()
-        rewards, terms = compute_rewards(position, self.target_pos, self.obstacle_pos, active, newly_caught, collided, cfg)
+        rewards, terms = compute_rewards(
+            position, self.target_pos, self.obstacle_pos, active, newly_caught, collided, cfg, self.known & ~known_before
+        )
         self.caught = self.caught | newly_caught
         self.team_return += rewards.sum(axis=1)
         terminated = self.caught.all(axis=1)

@@ -38,6 +38,8 @@ for an undetected target); shaping on detected targets only learned worse on the
 * r_bou (Eq. 17), exactly the paper's ``-0.5 (d_a - d) / d_a`` inside the boundary margin d_a.
 * collisions: ``-reward_collision`` on a step a UAV touches an obstacle or another UAV.
 * success (Eq. 18-19): ``+reward_success`` to every UAV for each target rounded up this step.
+* discovery (not in the paper, off by default): ``+reward_discovery`` to every UAV for each target
+  first detected this step.
 """
 
 from __future__ import annotations
@@ -124,12 +126,14 @@ def compute_rewards(
     newly_caught: np.ndarray,
     collided: np.ndarray,
     cfg: RoundupConfig,
+    newly_known: np.ndarray | None = None,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Per-UAV rewards ``(B, N)`` and the unweighted terms that make them up.
 
     :param active: ``(B, M)`` targets not caught before this step (those the UAVs pursue).
     :param newly_caught: ``(B, M)`` targets rounded up on this step.
     :param collided: ``(B, N)`` UAVs that touched an obstacle or another UAV on this step.
+    :param newly_known: ``(B, M)`` targets first detected on this step (none if not given).
     """
     n_arenas, n_uavs = uav_pos.shape[:2]
     n_targets = target_pos.shape[1]
@@ -160,6 +164,8 @@ def compute_rewards(
 
     r_col = -collided.astype(np.float64)
     r_success = np.broadcast_to(newly_caught.sum(axis=1, keepdims=True).astype(np.float64), (n_arenas, n_uavs))
+    found = np.zeros((n_arenas, 1)) if newly_known is None else newly_known.sum(axis=1, keepdims=True)
+    r_discovery = np.broadcast_to(found.astype(np.float64), (n_arenas, n_uavs))
 
     reward = (
         cfg.reward_distance * r_d
@@ -168,6 +174,15 @@ def compute_rewards(
         + cfg.reward_boundary * r_bou
         + cfg.reward_collision * r_col
         + cfg.reward_success * r_success
+        + cfg.reward_discovery * r_discovery
     )
-    terms = {"distance": r_d, "angle": r_ang, "obstacle": r_ob, "boundary": r_bou, "collision": r_col, "success": r_success}
+    terms = {
+        "distance": r_d,
+        "angle": r_ang,
+        "obstacle": r_ob,
+        "boundary": r_bou,
+        "collision": r_col,
+        "success": r_success,
+        "discovery": r_discovery,
+    }
     return reward, terms
