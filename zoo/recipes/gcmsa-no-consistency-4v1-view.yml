@@ -8,5 +8,5 @@ stages:
   - env: roundup-4v1
     share: 1.0
 # As in gcmsa-4v1-view (the same field, chosen the same way).
-average_from: 0.0
+average_from: 0.75
 view: as-4v1

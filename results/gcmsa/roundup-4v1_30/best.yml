@@ -1,2 +1,2 @@
-success_rate: 0.98
-timesteps: 320000
+success_rate: 1.0
+timesteps: 480000

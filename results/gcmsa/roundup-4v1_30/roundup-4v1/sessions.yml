@@ -4,3 +4,9 @@
   machine: AMD EPYC, 2 cores
   torch_threads: 1
   device: cpu
+- steps_from: 388864
+  steps_to: 1600000
+  wall_seconds: 3078.2
+  machine: AMD EPYC, 2 cores
+  torch_threads: 1
+  device: cpu

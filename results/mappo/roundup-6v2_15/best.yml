@@ -1,0 +1,2 @@
+success_rate: 0.12
+timesteps: 1080576

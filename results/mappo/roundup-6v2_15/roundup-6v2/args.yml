@@ -1,0 +1,22 @@
+algo: mappo
+env: roundup-6v2
+n_timesteps: 1800000
+seed: 0
+log_folder: results
+hyperparams: {}
+env_kwargs:
+  reward_discovery: 5.0
+hyperparams_folder: null
+eval_freq: 180000
+eval_episodes: 50
+n_eval_envs: 50
+save_freq: 50000
+save_replay_buffer: true
+trained_agent: null
+init_actor: results/mappo/roundup-4v1_4/roundup-4v1.zip
+tensorboard_log: null
+progress: null
+device: cpu
+torch_threads: 1
+verbose: 1
+uuid: false

@@ -1,0 +1,2 @@
+success_rate: 0.14
+timesteps: 360192

@@ -1,0 +1,6 @@
+- steps_from: 0
+  steps_to: 1804800
+  wall_seconds: 725.7
+  machine: AMD EPYC, 2 cores
+  torch_threads: 1
+  device: cpu
