@@ -149,3 +149,19 @@ def test_discovery_pays_the_team_once_per_target_first_detected():
     paper.reset_arenas([0], seeds=[0], options=[start])
     plain = paper.step(np.zeros((1, 3)))
     np.testing.assert_allclose(first.rewards - plain.rewards, 5.0)  # the weight, on top of the paper's reward
+
+
+def test_the_detection_band_pays_no_pull_inside_the_detection_range():
+    target = [1250.0, 1250.0]
+    capture = make_config("roundup-3v1")
+    detection = make_config("roundup-3v1", distance_band="detection")
+    inside = around(target, [0, 120, 240], radius=400.0)  # outside the capture distance, inside detection
+    assert (shaping(capture, inside, [target])[0] < 0).all()  # the default pulls each UAV in to 250 m
+    assert (shaping(detection, inside, [target])[0] == 0).all()
+    edge = around(target, [0, 120, 240], radius=detection.detection_range)
+    far = around(target, [0, 120, 240], radius=1000.0)
+    assert (shaping(detection, edge, [target])[0] == 0).all()  # continuous at the detection range
+    assert (shaping(detection, far, [target])[0] < 0).all()
+    assert (shaping(detection, far, [target])[1] == shaping(capture, far, [target])[1]).all()  # angles untouched
+    with pytest.raises(ValueError, match=r"distance_band='ring' is invalid: must be one of \['capture', 'detection'\]"):
+        make_config("roundup-3v1", distance_band="ring")

@@ -13,6 +13,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+#: Where the distance term r_d is 0 (``RoundupConfig.distance_band``).
+DISTANCE_BANDS = ("capture", "detection")
+
 
 @dataclass(frozen=True)
 class RoundupConfig:
@@ -46,6 +49,10 @@ class RoundupConfig:
     :param obstacle_margin: distance to an obstacle's surface inside which the obstacle penalty (Eq. 16)
         grows, m. Targets also steer away from obstacles inside it.
     :param reward_distance: alpha of Eq. 19, the weight of the distance band r_d (Eq. 14).
+    :param distance_band: where r_d is 0: ``"capture"`` (within the capture distance, pulling each
+        UAV in to it) or ``"detection"`` (anywhere within the detection range, as the paper's band
+        is but for its negligible -1/d; the pull is only from beyond it), so that a UAV is not paid
+        for closing in alone, which sets the target fleeing.
     :param reward_angle: beta of Eq. 19, the weight of the encirclement angle term r_ang (Eq. 15).
     :param reward_obstacle: gamma of Eq. 19, the weight of the obstacle penalty r_ob (Eq. 16).
     :param reward_boundary: delta of Eq. 19, the weight of the boundary penalty r_bou (Eq. 17).
@@ -79,6 +86,7 @@ class RoundupConfig:
     boundary_margin: float = 100.0
     obstacle_margin: float = 100.0
     reward_distance: float = 0.5
+    distance_band: str = "capture"
     reward_angle: float = 0.5
     reward_obstacle: float = 0.5
     reward_boundary: float = 0.5
@@ -139,6 +147,8 @@ class RoundupConfig:
             "reward_success",
             "reward_discovery",
         )
+        if self.distance_band not in DISTANCE_BANDS:
+            fail("distance_band", f"must be one of {list(DISTANCE_BANDS)}")
         for name in non_negative:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:

@@ -20,6 +20,8 @@ for an undetected target); shaping on detected targets only learned worse on the
 * r_d (Eq. 14) on the focus at distance d: 0 within the capture distance c,
   ``-0.5 (d - c) / (D_a - c)`` out to the detection range D_a, and
   ``-0.5 - 0.5 (d - D_a) / (L sqrt 2 - D_a)`` beyond (L: arena side), so -1 at the far corner.
+  With ``distance_band="detection"`` (not the default) it is 0 out to D_a and
+  ``-(d - D_a) / (L sqrt 2 - D_a)`` beyond: no pull inside the detection range.
   The paper's band (-1/d inside the target's perception range D_t, 0 up to D_a, -d beyond)
   penalises the very distance its own success test requires (every encircler within D_t), and is
   unbounded and in raw units; ours keeps its outer part and pulls steadily to the capture ring.
@@ -107,6 +109,8 @@ def distance_term(dist: np.ndarray, cfg: RoundupConfig) -> np.ndarray:
     """r_d ``(...)`` in [-1, 0] of UAVs at distance ``dist`` from their focus."""
     band = max(cfg.detection_range - cfg.capture_distance, 1e-9)
     far = max(cfg.arena_size * np.sqrt(2.0) - cfg.detection_range, 1e-9)
+    if cfg.distance_band == "detection":
+        return np.clip(-(dist - cfg.detection_range) / far, -1.0, 0.0)
     return np.where(
         dist <= cfg.capture_distance,
         0.0,
