@@ -1,0 +1,2 @@
+success_rate: 0.48
+timesteps: 2000640

@@ -1,0 +1,2 @@
+success_rate: 0.64
+timesteps: 1601536

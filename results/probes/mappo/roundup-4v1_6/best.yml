@@ -1,0 +1,2 @@
+success_rate: 0.56
+timesteps: 2408448

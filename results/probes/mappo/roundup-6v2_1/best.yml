@@ -1,0 +1,2 @@
+success_rate: 0.0
+timesteps: 241152
