@@ -1,0 +1,2 @@
+success_rate: 0.16
+timesteps: 482304
