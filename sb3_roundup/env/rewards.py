@@ -1,6 +1,6 @@
 """The shaped roundup reward of Eq. 14-19, batched over arenas and UAVs.
 
-Every term lies in [-1, 0] (the success bonus aside), then is weighted by the coefficients of
+Every term lies in [-1, 0] (the success and discovery bonuses aside), then is weighted by the coefficients of
 ``RoundupConfig`` (alpha, beta, gamma, delta of Eq. 19).
 
 **What the distance and angle terms score.** Each UAV works on its *focus*: the nearest target
