@@ -160,13 +160,12 @@ class RoundupCore:
             self.target_pos, self.target_heading, position, self.obstacle_pos, self.caught, noise, cfg
         )
         self.steps += 1
-        known_before = self.known.copy()
-        self._update_detection()
+        newly_known = self._update_detection()
 
         active = ~self.caught
         newly_caught = active & self.success_mask()
         rewards, terms = compute_rewards(
-            position, self.target_pos, self.obstacle_pos, active, newly_caught, collided, cfg, self.known & ~known_before
+            position, self.target_pos, self.obstacle_pos, active, newly_caught, collided, cfg, newly_known
         )
         self.caught = self.caught | newly_caught
         self.team_return += rewards.sum(axis=1)
@@ -246,9 +245,13 @@ class RoundupCore:
             "known": self.known[arena].copy(),
         }
 
-    def _update_detection(self, arenas: np.ndarray | slice = slice(None)) -> None:
+    def _update_detection(self, arenas: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """Mark the targets some UAV is within detection range of as known; return those new to it."""
         dist = norm(self.uav_pos[arenas, :, None, :] - self.target_pos[arenas, None, :, :])
-        self.known[arenas] |= reduce_small(np.logical_or, dist <= self.config.detection_range, axis=1)
+        seen = reduce_small(np.logical_or, dist <= self.config.detection_range, axis=1)
+        newly_known = seen & ~self.known[arenas]
+        self.known[arenas] |= seen
+        return newly_known
 
     def observations(self, arenas: np.ndarray | slice = slice(None)) -> np.ndarray:
         """``(B, N, obs_size)`` float32 observations of every UAV (of the given arenas only, if listed)."""

@@ -107,10 +107,10 @@ def angle_term(
 
 def distance_term(dist: np.ndarray, cfg: RoundupConfig) -> np.ndarray:
     """r_d ``(...)`` in [-1, 0] of UAVs at distance ``dist`` from their focus."""
-    band = max(cfg.detection_range - cfg.capture_distance, 1e-9)
     far = max(cfg.arena_size * np.sqrt(2.0) - cfg.detection_range, 1e-9)
     if cfg.distance_band == "detection":
         return np.clip(-(dist - cfg.detection_range) / far, -1.0, 0.0)
+    band = max(cfg.detection_range - cfg.capture_distance, 1e-9)
     return np.where(
         dist <= cfg.capture_distance,
         0.0,
