@@ -1,12 +1,13 @@
 """Where does a policy fail on a two-target preset: finding the targets, or rounding them up?
 
 Plays ``--episodes`` validation episodes (episode k seeded 1,000,000 + k, ``sb3_roundup.protocol``)
-of ``--env`` with each model given (an ``ALGO:PATH`` pair, through ``--view`` if it plays through
-one) or with the scripted controller (``scripted``), and sorts every episode by how many targets the
-team ever detected and how many it rounded up. Per policy it prints the success rate, the share of
-episodes that found 0, 1, ... targets, the share that failed with every target found (the roundup
-failed) and with one still unfound (the search failed), what the roundup failures caught, and the
-median step at which the first and the last target were found and each target was caught.
+of ``--env`` (with the RoundupConfig overrides of ``--env-kwargs``, as JSON) with each model given
+(an ``ALGO:PATH`` pair, through ``--view`` if it plays through one) or with the scripted controller
+(``scripted``), and sorts every episode by how many targets the team ever detected and how many it
+rounded up. Per policy it prints the success rate, the share of episodes that found 0, 1, ...
+targets, the share that failed with every target found (the roundup failed) and with one still
+unfound (the search failed), what the roundup failures caught, and the median step at which the
+first and the last target were found and each target was caught.
 
     python benchmarks/failure_modes.py scripted mappo:results/mappo/roundup-6v2_4/roundup-6v2.zip --env roundup-6v2
 """
@@ -14,7 +15,9 @@ median step at which the first and the last target were found and each target wa
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -26,9 +29,9 @@ from sb3_roundup.protocol import VALIDATION_SEED
 from sb3_roundup.zoo.models import load_for_scenario, play_policy
 
 
-def policy_of(spec: str, env_id: str, view: str | None) -> JointPolicy:
-    """``scripted`` or ``ALGO:PATH`` as a joint policy on ``env_id``."""
-    config = make_config(env_id)
+def policy_of(spec: str, env_id: str, view: str | None, env_kwargs: dict[str, Any]) -> JointPolicy:
+    """``scripted`` or ``ALGO:PATH`` as a joint policy on ``env_id`` (with ``env_kwargs``' overrides)."""
+    config = make_config(env_id, **env_kwargs)
     if spec == "scripted":
         return ScriptedController(config)
     algo, sep, path = spec.partition(":")
@@ -36,13 +39,15 @@ def policy_of(spec: str, env_id: str, view: str | None) -> JointPolicy:
         raise SystemExit(
             f"policy {spec!r}: expected 'scripted' or ALGO:PATH, e.g. mappo:results/mappo/roundup-6v2_4/roundup-6v2.zip"
         )
-    return play_policy(load_for_scenario(algo, Path(path), env_id, view=view), config, view)
+    return play_policy(load_for_scenario(algo, Path(path), env_id, env_kwargs, view=view), config, view)
 
 
-def episode_events(policy: JointPolicy, env_id: str, episodes: int) -> tuple[np.ndarray, np.ndarray]:
+def episode_events(
+    policy: JointPolicy, env_id: str, episodes: int, env_kwargs: dict[str, Any]
+) -> tuple[np.ndarray, np.ndarray]:
     """``(found, caught)``, each ``(episodes, M)``: the step at which each target was first detected
     and rounded up, -1 where it never was."""
-    config = make_config(env_id)
+    config = make_config(env_id, **env_kwargs)
     core = RoundupCore(config, episodes)
     core.reset_arenas(range(episodes), seeds=[VALIDATION_SEED + k for k in range(episodes)])
     found = np.where(core.known, 0, -1)
@@ -87,9 +92,11 @@ def main() -> None:
     parser.add_argument("--env", default="roundup-6v2", choices=sorted(SCENARIOS))
     parser.add_argument("--view", default=None, help="the view the models play through (e.g. as-4v1)")
     parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--env-kwargs", type=json.loads, default={}, help="RoundupConfig overrides as JSON")
     args = parser.parse_args()
     for spec in args.policies:
-        found, caught = episode_events(policy_of(spec, args.env, args.view), args.env, args.episodes)
+        policy = policy_of(spec, args.env, args.view, args.env_kwargs)
+        found, caught = episode_events(policy, args.env, args.episodes, args.env_kwargs)
         report(spec, found, caught)
 
 

@@ -23,7 +23,8 @@ from collections.abc import Callable
 import numpy as np
 import torch as th
 from report import footer, publish, table
-from train_throughput import SHARED, warmed_up
+from train_throughput import warmed_up
+from update_settings import SHARED
 
 from sb3_roundup.policies.attention import folding
 

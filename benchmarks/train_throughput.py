@@ -32,6 +32,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import VecMonitor
 from torch.utils.flop_counter import FlopCounterMode
 from update_against_baseline import baseline_report, resolve
+from update_settings import SHARED, matmul_rate
 
 from sb3_roundup import GCMSA, MADDPG, make_vec_env
 from sb3_roundup.algorithms.base import frozen, polyak_update
@@ -39,8 +40,6 @@ from sb3_roundup.env.config import SCENARIOS
 from sb3_roundup.policies.attention import folding
 from sb3_roundup.zoo.algos import algo_class
 from sb3_roundup.zoo.hyperparams import build_experiment
-
-SHARED = dict(learning_rate=1e-3, batch_size=256, train_freq=1, gradient_steps=1, learning_starts=1000, gamma=0.95, seed=0)
 
 
 def build(name: str, n_envs: int, env_id: str = "roundup-3v1"):
@@ -156,19 +155,6 @@ def breakdown(name: str, repeats: int) -> dict[str, float]:
             phases["actor forward and losses (Q_i under mu(o_i))"] += t5 - t4
             phases["actor backward + clip + Adam, target updates"] += t6 - t5
     return {k: v * 1000 / repeats for k, v in phases.items()}
-
-
-def matmul_rate(seconds: float = 1.0, size: int = 512) -> float:
-    """The machine's float32 matrix product rate in GFLOP/s: ``size`` x ``size`` products in a loop
-    for about ``seconds``, on the current torch threads; the yardstick for an update's share."""
-    a, b = th.randn(size, size), th.randn(size, size)
-    out = th.empty(size, size)
-    th.mm(a, b, out=out)
-    count, start = 0, time.perf_counter()
-    while (elapsed := time.perf_counter() - start) < seconds:
-        th.mm(a, b, out=out)
-        count += 1
-    return 2 * size**3 * count / elapsed / 1e9
 
 
 def update_cost(name: str, updates: int) -> tuple[float, float]:

@@ -173,7 +173,7 @@ def main() -> None:
     resolve(args.baseline)
     import torch as th
     from report import footer, publish  # (after the argument checks: these import torch)
-    from train_throughput import SHARED, matmul_rate
+    from update_settings import SHARED, matmul_rate
 
     th.set_num_threads(1)
     rounds, updates = (2, 10) if args.quick else (args.rounds, args.updates)

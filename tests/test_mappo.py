@@ -218,6 +218,23 @@ def test_save_load_round_trip(tmp_path):
         MAPPO("MlpPolicy", DummyVecEnv([lambda: gym.make("Pendulum-v1")]))
 
 
+def test_value_warmup_holds_the_actor_for_its_rollouts_then_lets_it_learn():
+    model = model_on("roundup-3v1", value_warmup=2)
+    rollout = 8 * 6  # n_steps x slots
+    actor_keys = [key for key in model.policy.state_dict() if key.startswith("actor.") or key == "log_std"]
+    value_keys = [key for key in model.policy.state_dict() if key.startswith("value.")]
+    assert actor_keys and value_keys
+    start = params(model)
+    model.learn(2 * rollout)
+    warmed = params(model)
+    assert all(th.equal(start[key], warmed[key]) for key in actor_keys)
+    assert any(not th.equal(start[key], warmed[key]) for key in value_keys)
+    model.learn(rollout, reset_num_timesteps=False)  # the third rollout trains the actor too
+    assert any(not th.equal(warmed[key], model.policy.state_dict()[key]) for key in actor_keys)
+    with pytest.raises(ValueError, match=r"value_warmup=-1 is invalid"):
+        model_on("roundup-3v1", value_warmup=-1)
+
+
 def test_two_seeded_runs_are_identical():
     def run():
         model = model_on("roundup-3v1", seed=3)

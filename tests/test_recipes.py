@@ -65,6 +65,15 @@ def test_curricula_keep_the_presets_budget_in_episodes():
     # The same roundup-4v1 stage as mappo-curriculum: one run serves both recipes.
     curriculum = get_recipe("mappo-curriculum")
     assert plan(discovery, "roundup-6v2", 0, None)[0].key == plan(curriculum, "roundup-6v2", 0, None)[0].key
+    open_search = get_recipe("mappo-open-search")
+    assert open_search.budgets("roundup-6v2", 7_200_000) == (2_400_000, 3_600_000)  # three times the budget
+    assert [stage.env_kwargs["reward_coverage"] for stage in open_search.stages] == [10.0, 10.0]
+    # Half of either preset's episodes is the same roundup-4v1 run: one stage 1 serves both presets.
+    plans = [
+        plan(open_search, preset, 0, 3 * budget)[0]
+        for preset, budget in (("roundup-6v2", 2_400_000), ("roundup-8v2", 3_200_000))
+    ]
+    assert plans[0].key == plans[1].key
     rehearsal = get_recipe("gcmsa-rehearsal")
     assert rehearsal.budgets("roundup-6v2") == (400_000, 600_000, 1_200_000)
     assert rehearsal.stage_hyperparams(1) == {"critic_warmup": 3000, "actor_anchor": 0.3}

@@ -151,6 +151,40 @@ def test_discovery_pays_the_team_once_per_target_first_detected():
     np.testing.assert_allclose(first.rewards - plain.rewards, 5.0)  # the weight, on top of the paper's reward
 
 
+def test_coverage_pays_the_team_for_ground_first_searched_while_a_target_is_unknown():
+    # Four cells of 1250 m, centres at 625 and 1875 m on each axis. UAV 0 flies east and comes within
+    # the detection range (500 m) of the cell centred at (1875, 625) on its first step; the others fly
+    # west, away from every centre.
+    cfg = make_config("roundup-3v1", reward_coverage=8.0, search_cell=1250.0)
+    start = {
+        "uav_positions": [[1340.0, 625.0], [200.0, 200.0], [200.0, 2300.0]],
+        "uav_headings": [0.0, np.pi, np.pi],
+        "target_positions": [[2300.0, 2300.0]],
+        "target_headings": [0.0],
+    }
+    core = RoundupCore(cfg, 1)
+    core.reset_arenas([0], seeds=[0], options=[start])
+    assert not core.search.searched.any()  # nothing within reach at the start
+    first = core.step(np.zeros((1, 3)))
+    assert core.search.searched[0].tolist() == [[False, False], [True, False]]  # (x, y) cell (1875, 625)
+    assert first.reward_terms["coverage"][0].tolist() == [0.25, 0.25, 0.25]  # a quarter of the arena, to all
+    second = core.step(np.zeros((1, 3)))
+    assert second.reward_terms["coverage"][0].tolist() == [0.0, 0.0, 0.0]  # searched stays searched
+
+    plain = RoundupCore(make_config("roundup-3v1"), 1)  # the paper's reward keeps no record
+    plain.reset_arenas([0], seeds=[0], options=[start])
+    assert plain.search is None
+    np.testing.assert_allclose(first.rewards - plain.step(np.zeros((1, 3))).rewards, 8.0 * 0.25)
+
+    seen = {**start, "target_positions": [[1500.0, 900.0]]}  # UAV 0 sees the target from the start
+    core.reset_arenas([0], seeds=[0], options=[seen])
+    assert core.known.all() and not core.search.searched.any()
+    assert core.step(np.zeros((1, 3))).reward_terms["coverage"][0].tolist() == [0.0, 0.0, 0.0]  # nothing left to find
+    assert core.search.searched[0, 1, 0]  # the ground is still recorded
+    with pytest.raises(ValueError, match=r"search_cell=0.0 is invalid: must be a finite number > 0"):
+        make_config("roundup-3v1", search_cell=0.0)
+
+
 def test_the_detection_band_pays_no_pull_inside_the_detection_range():
     target = [1250.0, 1250.0]
     capture = make_config("roundup-3v1")

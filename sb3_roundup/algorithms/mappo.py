@@ -77,6 +77,9 @@ class MAPPO(PPO):
     :param vf_coef: weight of the value loss.
     :param max_grad_norm: gradient norm clip, for the actor (with its log std) and the value separately.
     :param target_kl: stop an update's epochs once the approximate KL passes ``1.5 * target_kl`` (``None``: never).
+    :param value_warmup: the first rollouts (counted from the model's first step) whose updates train the value
+        alone, the actor and its spread held: for an actor carried from another task (``--init-actor``), whose
+        fresh value would otherwise steer it with noise (GCMSA's ``critic_warmup``, in rollouts).
     :param stats_window_size: episodes averaged in the rollout logs.
     :param tensorboard_log: tensorboard log folder.
     :param policy_kwargs: arguments of :class:`MAPPOPolicy` (``embed_dim``, ``n_heads``, ``net_arch``,
@@ -112,6 +115,7 @@ class MAPPO(PPO):
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
         target_kl: float | None = None,
+        value_warmup: int = 0,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -126,6 +130,9 @@ class MAPPO(PPO):
             raise ValueError(f"MAPPO needs a VecEnv from sb3_roundup.make_vec_env, got {type(env).__name__}")
         if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 2:
             raise ValueError(f"batch_size={batch_size!r} is invalid: must be an integer >= 2 (arena-steps per minibatch)")
+        if isinstance(value_warmup, bool) or not isinstance(value_warmup, int) or value_warmup < 0:
+            raise ValueError(f"value_warmup={value_warmup!r} is invalid: must be an integer >= 0 (rollouts)")
+        self.value_warmup = value_warmup
         if env is None and _init_setup_model:
             raise ValueError("MAPPO needs a VecEnv from sb3_roundup.make_vec_env: its arenas and observation layout")
         self._env_structure = arena_structure(env) if env is not None else None
@@ -311,6 +318,8 @@ class MAPPO(PPO):
         logs: dict[str, list[float]] = defaultdict(list)
         actor_params = [*self.policy.actor.parameters(), self.policy.log_std]
         value_params = list(self.policy.value.parameters())
+        rollout = self.num_timesteps // (self.n_steps * self.n_envs)  # 1 on the first update
+        warming_up = rollout <= self.value_warmup
         continue_training = True
         for epoch in range(self.n_epochs):
             for data in self.rollout_buffer.get(self.batch_size):
@@ -328,6 +337,8 @@ class MAPPO(PPO):
                 value_loss = F.mse_loss(values, target)
                 entropy_loss = -entropy.mean()
                 loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+                if warming_up:
+                    loss = self.vf_coef * value_loss
                 with th.no_grad():
                     log_ratio = log_prob - data.old_log_prob
                     approx_kl = float(((log_ratio.exp() - 1) - log_ratio).mean())
@@ -361,6 +372,7 @@ class MAPPO(PPO):
             self.logger.record("train/value_norm_mean", float(mean))
             self.logger.record("train/value_norm_std", float(std))
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/value_warmup", int(warming_up))
         self.logger.record("train/clip_range", clip_range)
         if clip_range_vf is not None:
             self.logger.record("train/clip_range_vf", clip_range_vf)

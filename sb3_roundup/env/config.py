@@ -61,6 +61,13 @@ class RoundupConfig:
     :param reward_discovery: team reward for each target first detected (not in the paper; 0 keeps
         its reward). The paper's terms pay nothing for finding a second target while the first is
         pursued; this pays the search itself.
+    :param reward_coverage: team reward for searching the whole arena while some target is still
+        to be found (not in the paper; 0 keeps its reward). The arena is cut into square cells of
+        side ``search_cell``; a cell is searched once its centre has been within the detection range
+        of some UAV, and each step pays ``reward_coverage`` times the share of the cells first
+        searched on it, as long as a target is still unknown. The paper's distance term pulls
+        towards a target the UAVs cannot see yet; this pays for ground they can choose to cover.
+    :param search_cell: side of the cells of ``reward_coverage``, m.
     """
 
     arena_size: float = 2500.0
@@ -93,6 +100,8 @@ class RoundupConfig:
     reward_collision: float = 0.5
     reward_success: float = 10.0
     reward_discovery: float = 0.0
+    reward_coverage: float = 0.0
+    search_cell: float = 250.0
 
     def __post_init__(self) -> None:
         if self.interception_radius is None:
@@ -130,6 +139,7 @@ class RoundupConfig:
             "dt",
             "boundary_margin",
             "obstacle_margin",
+            "search_cell",
         )
         for name in positive:
             value = getattr(self, name)
@@ -146,6 +156,7 @@ class RoundupConfig:
             "reward_collision",
             "reward_success",
             "reward_discovery",
+            "reward_coverage",
         )
         if self.distance_band not in DISTANCE_BANDS:
             fail("distance_band", f"must be one of {list(DISTANCE_BANDS)}")

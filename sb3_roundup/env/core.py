@@ -33,6 +33,7 @@ from sb3_roundup.env.encirclement import is_encircled
 from sb3_roundup.env.geometry import norm, push_out_of_discs, reduce_small, wrap_angle
 from sb3_roundup.env.observation import ObservationLayout, build_observations
 from sb3_roundup.env.rewards import compute_rewards
+from sb3_roundup.env.search import SearchRecord
 from sb3_roundup.env.target import step_targets
 
 
@@ -73,6 +74,8 @@ class RoundupCore:
         self.team_return = np.zeros(B)
         self.wander_noise = np.zeros((B, cfg.max_steps, M))
         self.rngs: list[np.random.Generator | None] = [None] * B
+        # The searched ground, kept only where it is paid for (it costs a grid test per step).
+        self.search = SearchRecord(cfg, B) if cfg.reward_coverage > 0 else None
         # Every possible per-target caught tuple, indexed by its bit code, for the infos to reuse.
         self._flag_tuples = [tuple(bool(code >> j & 1) for j in range(M)) for code in range(2**M)] if M <= 10 else None
 
@@ -101,6 +104,9 @@ class RoundupCore:
             self._reset_one(arena, self.rngs[arena], _check_options(opts or {}, self.config))
         idx = np.asarray(arenas, dtype=np.intp)
         self._update_detection(idx)
+        if self.search is not None:  # the ground seen from the start is searched, unpaid
+            self.search.clear(idx)
+            self.search.update(self.uav_pos[idx], idx)
 
     def _reset_one(self, k: int, rng: np.random.Generator, opts: dict[str, np.ndarray]) -> None:
         cfg = self.config
@@ -161,11 +167,14 @@ class RoundupCore:
         )
         self.steps += 1
         newly_known = self._update_detection()
+        newly_searched = None
+        if self.search is not None:  # paid while some target is still to be found
+            newly_searched = self.search.update(position) * (~self.known).any(axis=1)
 
         active = ~self.caught
         newly_caught = active & self.success_mask()
         rewards, terms = compute_rewards(
-            position, self.target_pos, self.obstacle_pos, active, newly_caught, collided, cfg, newly_known
+            position, self.target_pos, self.obstacle_pos, active, newly_caught, collided, cfg, newly_known, newly_searched
         )
         self.caught = self.caught | newly_caught
         self.team_return += rewards.sum(axis=1)

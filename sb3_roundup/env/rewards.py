@@ -42,6 +42,8 @@ for an undetected target); shaping on detected targets only learned worse on the
 * success (Eq. 18-19): ``+reward_success`` to every UAV for each target rounded up this step.
 * discovery (not in the paper, off by default): ``+reward_discovery`` to every UAV for each target
   first detected this step.
+* coverage (not in the paper, off by default): ``+reward_coverage`` times the share of the arena
+  first searched this step (``search.py``) to every UAV, while some target is still to be found.
 """
 
 from __future__ import annotations
@@ -131,6 +133,7 @@ def compute_rewards(
     collided: np.ndarray,
     cfg: RoundupConfig,
     newly_known: np.ndarray | None = None,
+    newly_searched: np.ndarray | None = None,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Per-UAV rewards ``(B, N)`` and the unweighted terms that make them up.
 
@@ -138,6 +141,8 @@ def compute_rewards(
     :param newly_caught: ``(B, M)`` targets rounded up on this step.
     :param collided: ``(B, N)`` UAVs that touched an obstacle or another UAV on this step.
     :param newly_known: ``(B, M)`` targets first detected on this step (none if not given).
+    :param newly_searched: ``(B,)`` share of each arena first searched on this step while a target
+        was still to be found (none if not given).
     """
     n_arenas, n_uavs = uav_pos.shape[:2]
     n_targets = target_pos.shape[1]
@@ -170,6 +175,8 @@ def compute_rewards(
     r_success = np.broadcast_to(newly_caught.sum(axis=1, keepdims=True).astype(np.float64), (n_arenas, n_uavs))
     found = np.zeros((n_arenas, 1)) if newly_known is None else newly_known.sum(axis=1, keepdims=True)
     r_discovery = np.broadcast_to(found.astype(np.float64), (n_arenas, n_uavs))
+    searched = np.zeros(n_arenas) if newly_searched is None else newly_searched
+    r_coverage = np.broadcast_to(searched[:, None], (n_arenas, n_uavs))
 
     reward = (
         cfg.reward_distance * r_d
@@ -179,6 +186,7 @@ def compute_rewards(
         + cfg.reward_collision * r_col
         + cfg.reward_success * r_success
         + cfg.reward_discovery * r_discovery
+        + cfg.reward_coverage * r_coverage
     )
     terms = {
         "distance": r_d,
@@ -188,5 +196,6 @@ def compute_rewards(
         "collision": r_col,
         "success": r_success,
         "discovery": r_discovery,
+        "coverage": r_coverage,
     }
     return reward, terms
