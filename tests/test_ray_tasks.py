@@ -1,5 +1,6 @@
 """What a Ray task does on its node, without a cluster: a training stops at its driver's cancel file
-as after a Ctrl-C, its run saved and resumable (the cluster itself: tests/test_ray_cluster.py)."""
+as after a Ctrl-C, its run saved and resumable, and records its driver's command line (the cluster
+itself: tests/test_ray_cluster.py)."""
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from sb3_roundup.zoo import ray_tasks
 from sb3_roundup.zoo.ray_tasks import ProgressCallback, Reporter, cancel_path, cancelled
-from sb3_roundup.zoo.train import TrainArgs, TrainingInterrupted, resume, train
+from sb3_roundup.zoo.train import TrainArgs, TrainingInterrupted, recording_command, resume, train
 
 
 class Board:
@@ -63,7 +64,8 @@ def test_a_training_stops_at_its_drivers_cancel_file_and_resumes_to_one_curve(tm
     cancel.parent.mkdir()
     board = Board()
     callback = ProgressCallback(Reporter(board, "train k"), lambda: cancelled(settings))
-    with pytest.raises(TrainingInterrupted) as stopped:
+    driver = "sb3-roundup compare maddpg --env roundup-3v1 --seeds 1 -f logs --ray auto"
+    with pytest.raises(TrainingInterrupted) as stopped, recording_command(driver):  # as a task runs them
         train(args, callback=CallbackList([CancelAt(cancel, 500), callback]))
     (folder,) = (tmp_path / "maddpg").iterdir()
     latest = yaml.safe_load((folder / "checkpoints" / "latest.yml").read_text())
@@ -74,7 +76,9 @@ def test_a_training_stops_at_its_drivers_cancel_file_and_resumes_to_one_curve(tm
         "timesteps": at,
     }
     cancel.unlink()  # (the driver's next compare has a new cancel file)
-    resume(folder)
+    with recording_command(driver):
+        resume(folder)
+    assert (folder / "command.txt").read_text().splitlines() == [driver, driver]  # not Ray's worker's argv
     first, second = yaml.safe_load((folder / "roundup-3v1" / "sessions.yml").read_text())
     assert (first["steps_to"], second["steps_from"], second["steps_to"]) == (at, at, 1200)
     with np.load(folder / "evaluations.npz") as evaluations:

@@ -48,7 +48,7 @@ from sb3_roundup.protocol import split_seed
 from sb3_roundup.zoo.recipes import Recipe
 from sb3_roundup.zoo.schedule import Scheduler
 from sb3_roundup.zoo.scores import stored_score
-from sb3_roundup.zoo.train import TrainingFailed
+from sb3_roundup.zoo.train import TrainingFailed, invocation
 
 #: Seconds a training task waits for its run key's lock (an NFS client's lock outlives a crashed
 #: node until the server's lease ends).
@@ -525,6 +525,7 @@ def compare_on_ray(
             "save_freq": save_freq,
             "verbose": verbose,
             "n_episodes": n_episodes,
+            "command": invocation(),  # what the runs record in command.txt
         }
         for task in tasks:  # (in plan order: a task's dependencies are submitted before it)
             function, which = (train_stage, [task.stage, task.key]) if task.kind == "train" else (score_seed, [])

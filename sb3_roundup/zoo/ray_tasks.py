@@ -49,7 +49,7 @@ from sb3_roundup.zoo.recipes import Recipe
 from sb3_roundup.zoo.runs import is_finished, trained_steps
 from sb3_roundup.zoo.schedule import Scheduler, plan
 from sb3_roundup.zoo.scores import stored_score, validation_score
-from sb3_roundup.zoo.train import TrainingInterrupted, resume, train
+from sb3_roundup.zoo.train import TrainingInterrupted, recording_command, resume, train
 
 #: The executor's own folder inside a log folder: run key locks, the driver's marker, summaries.
 RAY_FOLDER = "ray"
@@ -270,15 +270,16 @@ def train_stage(
         finished = [run for run in runs if is_finished(run, stage.env)]
         callback = ProgressCallback(reporter, lambda: cancelled(settings))
         try:
-            if finished:  # (an earlier attempt finished it, or another driver did)
-                run = finished[0]
-            elif runs and (runs[0] / "checkpoints" / "latest.yml").exists():
-                reporter.progress(note=f"resuming {runs[0].name}")
-                run = resume(runs[0], callback=callback)
-            else:
-                for dead in runs:  # started by an attempt that died before its first checkpoint: nothing to resume
-                    shutil.rmtree(dead)
-                run = train(scheduler.stage_args(recipe, stages, seed, index), callback=callback)
+            with recording_command(settings.get("command")):  # the driver's, not Ray's worker's
+                if finished:  # (an earlier attempt finished it, or another driver did)
+                    run = finished[0]
+                elif runs and (runs[0] / "checkpoints" / "latest.yml").exists():
+                    reporter.progress(note=f"resuming {runs[0].name}")
+                    run = resume(runs[0], callback=callback)
+                else:
+                    for dead in runs:  # started by an attempt that died before its first checkpoint: nothing to resume
+                        shutil.rmtree(dead)
+                    run = train(scheduler.stage_args(recipe, stages, seed, index), callback=callback)
         except TrainingInterrupted as err:
             if not cancelled(settings):
                 raise

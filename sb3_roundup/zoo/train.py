@@ -187,11 +187,32 @@ def _write_yaml(path: Path, data: Any) -> None:
         yaml.safe_dump(data, file, sort_keys=False)
 
 
+def invocation() -> str:
+    """This process's command line as a shell would take it (``sb3-roundup compare ...``)."""
+    return shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]])
+
+
+#: The command line a run records in ``command.txt`` when it is not this process's own: a cluster task
+#: records its driver's (``sb3_roundup.zoo.ray_tasks``), where its own is Ray's worker.
+_recorded_command: str | None = None
+
+
+@contextmanager
+def recording_command(command: str | None) -> Iterator[None]:
+    """Inside, runs started or resumed record ``command`` in ``command.txt`` (``None``: this process's)."""
+    global _recorded_command
+    before, _recorded_command = _recorded_command, command
+    try:
+        yield
+    finally:
+        _recorded_command = before
+
+
 def _append_command(folder: Path) -> None:
     path = folder / "command.txt"
     previous = path.read_text() if path.exists() else ""
     with atomic_file(path, mode="w") as file:
-        file.write(previous + shlex.join([Path(sys.argv[0]).name, *sys.argv[1:]]) + "\n")
+        file.write(previous + (_recorded_command or invocation()) + "\n")
 
 
 def _next_session(folder: Path) -> int:
