@@ -25,9 +25,12 @@ from sb3_roundup.policies.mappo import MAPPOPolicy
 SelfMAPPO = TypeVar("SelfMAPPO", bound="MAPPO")
 
 
-def layout_counts(layout: ObservationLayout) -> tuple[int, int, int]:
-    """``(uavs, targets, obstacles)`` from which ``ObservationLayout.build`` rebuilds ``layout``."""
+def layout_counts(layout: ObservationLayout) -> tuple[int, ...]:
+    """``(uavs, targets, obstacles)`` from which ``ObservationLayout.build`` rebuilds ``layout``, with a
+    fourth count, 1, where it has the searched-ground block (a layout without one keeps three, as
+    models saved before the block do)."""
     counts = (layout.teammates.count + 1, layout.targets.count, layout.obstacles.count)
+    counts += () if layout.search is None else (1,)
     if ObservationLayout.build(*counts) != layout:
         raise ValueError(f"observation layout {layout} is not one that ObservationLayout.build makes")
     return counts

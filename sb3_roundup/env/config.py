@@ -67,7 +67,11 @@ class RoundupConfig:
         of some UAV, and each step pays ``reward_coverage`` times the share of the cells first
         searched on it, as long as a target is still unknown. The paper's distance term pulls
         towards a target the UAVs cannot see yet; this pays for ground they can choose to cover.
-    :param search_cell: side of the cells of ``reward_coverage``, m.
+    :param search_cell: side of the cells of ``reward_coverage`` and ``observe_search``, m.
+    :param observe_search: add the team's searched ground to every UAV's observation (not in the
+        paper; off keeps its observation): per UAV, the unsearched share of the cells in each of 8
+        sectors around it, the offset to the nearest unsearched cell and the unsearched share of the
+        arena (``observation.py``). Detection is shared, and so is this record.
     """
 
     arena_size: float = 2500.0
@@ -102,6 +106,7 @@ class RoundupConfig:
     reward_discovery: float = 0.0
     reward_coverage: float = 0.0
     search_cell: float = 250.0
+    observe_search: bool = False
 
     def __post_init__(self) -> None:
         if self.interception_radius is None:
@@ -158,6 +163,8 @@ class RoundupConfig:
             "reward_discovery",
             "reward_coverage",
         )
+        if not isinstance(self.observe_search, bool):
+            fail("observe_search", "must be true or false")
         if self.distance_band not in DISTANCE_BANDS:
             fail("distance_band", f"must be one of {list(DISTANCE_BANDS)}")
         for name in non_negative:

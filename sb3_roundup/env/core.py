@@ -61,7 +61,7 @@ class RoundupCore:
         self.config = cfg = config
         self.n_arenas = B = int(n_arenas)
         N, M, n_obs = cfg.n_uavs, cfg.n_targets, cfg.n_obstacles
-        self.layout = ObservationLayout.build(N, M, n_obs)
+        self.layout = ObservationLayout.of(cfg)
         self.uav_pos = np.zeros((B, N, 2))
         self.uav_heading = np.zeros((B, N))
         self.target_pos = np.zeros((B, M, 2))
@@ -74,8 +74,8 @@ class RoundupCore:
         self.team_return = np.zeros(B)
         self.wander_noise = np.zeros((B, cfg.max_steps, M))
         self.rngs: list[np.random.Generator | None] = [None] * B
-        # The searched ground, kept only where it is paid for (it costs a grid test per step).
-        self.search = SearchRecord(cfg, B) if cfg.reward_coverage > 0 else None
+        # The searched ground, kept only where it is paid for or observed (it costs a grid test per step).
+        self.search = SearchRecord(cfg, B) if cfg.reward_coverage > 0 or cfg.observe_search else None
         # Every possible per-target caught tuple, indexed by its bit code, for the infos to reuse.
         self._flag_tuples = [tuple(bool(code >> j & 1) for j in range(M)) for code in range(2**M)] if M <= 10 else None
 
@@ -276,6 +276,7 @@ class RoundupCore:
             cfg.arena_size,
             cfg.obstacle_radius,
             cfg.uav_radius,
+            self.search.features(self.uav_pos[arenas], arenas) if cfg.observe_search else None,
         )
 
 

@@ -11,6 +11,10 @@ walls       1      distance to the west, east, south, north walls / L
 targets     M      dx / L, dy / L, distance / D, cos heading, sin heading, known, caught
 teammates   N - 1  dx / L, dy / L, distance / D, cos heading, sin heading (other UAVs in index order)
 obstacles   O      dx / L, dy / L, surface distance / D, radius / L
+search      0 / 1  the team's searched ground (only with ``RoundupConfig.observe_search``):
+                   the unsearched share of the cells in each of 8 sectors around the UAV
+                   (east, north-east, ... south-east), dx / L and dy / L to the nearest
+                   unsearched cell's centre, the unsearched share of the whole arena
 ==========  =====  =====================================================================
 
 A target token is all zeros until some UAV has detected that target (shared detection); once
@@ -27,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sb3_roundup.env.config import RoundupConfig
 from sb3_roundup.env.geometry import norm, wall_distances
 
 OWN_FIELDS = ("x", "y", "cos_heading", "sin_heading")
@@ -34,6 +39,8 @@ WALL_FIELDS = ("west", "east", "south", "north")
 TARGET_FIELDS = ("dx", "dy", "distance", "cos_heading", "sin_heading", "known", "caught")
 TEAMMATE_FIELDS = ("dx", "dy", "distance", "cos_heading", "sin_heading")
 OBSTACLE_FIELDS = ("dx", "dy", "surface_distance", "radius")
+SECTORS = ("east", "north_east", "north", "north_west", "west", "south_west", "south", "south_east")
+SEARCH_FIELDS = (*SECTORS, "dx", "dy", "unsearched")
 
 
 @dataclass(frozen=True)
@@ -67,10 +74,13 @@ class ObservationLayout:
     targets: EntityBlock
     teammates: EntityBlock
     obstacles: EntityBlock
+    #: The searched-ground block, last; ``None`` (a class default, so that layouts saved before it read
+    #: the same) where the observation has none.
+    search: EntityBlock | None = None
 
     @classmethod
     @functools.lru_cache(maxsize=64)  # immutable, and built on every observation: share one per shape
-    def build(cls, n_uavs: int, n_targets: int, n_obstacles: int) -> ObservationLayout:
+    def build(cls, n_uavs: int, n_targets: int, n_obstacles: int, search: bool = False) -> ObservationLayout:
         blocks = {}
         start = 0
         for name, count, fields in (
@@ -79,18 +89,25 @@ class ObservationLayout:
             ("targets", n_targets, TARGET_FIELDS),
             ("teammates", n_uavs - 1, TEAMMATE_FIELDS),
             ("obstacles", n_obstacles, OBSTACLE_FIELDS),
+            *((("search", 1, SEARCH_FIELDS),) if search else ()),
         ):
             blocks[name] = EntityBlock(name, start, count, fields)
             start = blocks[name].stop
         return cls(**blocks)
 
+    @classmethod
+    def of(cls, config: RoundupConfig) -> ObservationLayout:
+        """The layout of a ``RoundupConfig``'s observations."""
+        return cls.build(config.n_uavs, config.n_targets, config.n_obstacles, config.observe_search)
+
     @property
     def blocks(self) -> tuple[EntityBlock, ...]:
-        return (self.own, self.walls, self.targets, self.teammates, self.obstacles)
+        blocks = (self.own, self.walls, self.targets, self.teammates, self.obstacles)
+        return blocks if self.search is None else (*blocks, self.search)
 
     @property
     def size(self) -> int:
-        return self.obstacles.stop
+        return self.blocks[-1].stop
 
     def split(self, obs: np.ndarray) -> dict[str, np.ndarray]:
         """All blocks' tokens, keyed by block name."""
@@ -101,9 +118,11 @@ class ObservationLayout:
         return getattr(self, block).fields.index(field)
 
     def describe(self) -> str:
-        """The token counts in words, for error messages: ``"2 targets, 5 teammates, 1 obstacle"``."""
+        """The token counts in words, for error messages: ``"2 targets, 5 teammates, 1 obstacle"`` (and
+        ``", the searched ground"`` where the layout has it)."""
         counts = ((self.targets.count, "target"), (self.teammates.count, "teammate"), (self.obstacles.count, "obstacle"))
-        return ", ".join(f"{count} {noun}{'' if count == 1 else 's'}" for count, noun in counts)
+        words = ", ".join(f"{count} {noun}{'' if count == 1 else 's'}" for count, noun in counts)
+        return words if self.search is None else words + ", the searched ground"
 
 
 @functools.lru_cache(maxsize=16)
@@ -123,10 +142,12 @@ def build_observations(
     arena_size: float,
     obstacle_radius: float,
     uav_radius: float,
+    search: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Observations ``(B, N, size)`` float32 for every UAV of every arena, in the layout above."""
+    """Observations ``(B, N, size)`` float32 for every UAV of every arena, in the layout above (with the
+    search block where ``search``, ``(B, N, len(SEARCH_FIELDS))``, is given)."""
     n_arenas, n_uavs = uav_pos.shape[:2]
-    layout = ObservationLayout.build(n_uavs, target_pos.shape[1], obstacle_pos.shape[1])
+    layout = ObservationLayout.build(n_uavs, target_pos.shape[1], obstacle_pos.shape[1], search is not None)
     out = np.empty((n_arenas, n_uavs, layout.size), dtype=np.float32)
     scale, diagonal = 1.0 / arena_size, 1.0 / (arena_size * np.sqrt(2.0))
     cos_h, sin_h = np.cos(uav_heading), np.sin(uav_heading)
@@ -158,4 +179,6 @@ def build_observations(
     obstacles[..., :2] = o_off * scale
     obstacles[..., 2] = np.maximum(norm(o_off) - obstacle_radius - uav_radius, 0.0) * diagonal
     obstacles[..., 3] = obstacle_radius * scale
+    if search is not None:
+        layout.search.take(out)[..., 0, :] = search
     return out

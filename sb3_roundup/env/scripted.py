@@ -41,7 +41,7 @@ class ScriptedController:
         self, config: RoundupConfig, standoff: float = 1.5, close_in: float = 0.3, ready_tolerance: float = 3.0
     ) -> None:
         self.config = config
-        self.layout = ObservationLayout.build(config.n_uavs, config.n_targets, config.n_obstacles)
+        self.layout = ObservationLayout.of(config)
         self.standoff = standoff * config.perception_range
         self.close_in = close_in * config.capture_distance
         self.ready_tolerance = ready_tolerance * config.uav_speed * config.dt

@@ -98,8 +98,8 @@ class BoundView:
 
     def __init__(self, view: ReductionView, config: RoundupConfig) -> None:
         self.view = view
-        self.source = ObservationLayout.build(config.n_uavs, config.n_targets, config.n_obstacles)
-        self.layout = ObservationLayout.build(view.n_uavs, view.n_targets, config.n_obstacles)
+        self.source = ObservationLayout.of(config)
+        self.layout = ObservationLayout.build(view.n_uavs, view.n_targets, config.n_obstacles, config.observe_search)
         factor = 1.0 if view.arena_size is None else config.arena_size / view.arena_size
         self.scale = None if factor == 1.0 else _length_factors(self.layout, factor)
         targets = self.source.targets

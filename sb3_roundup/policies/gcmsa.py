@@ -41,8 +41,8 @@ from sb3_roundup.policies.distributions import GaussianHead
 
 
 class EntityEncoder(nn.Module):
-    """OBI: a shared ReLU encoder for the own token (own state and wall distances, h_{-g}) and one for
-    the entity tokens (targets, teammates, obstacles).
+    """OBI: a shared ReLU encoder for the own token (own state and wall distances, and the searched
+    ground where the layout has it; h_{-g}) and one for the entity tokens (targets, teammates, obstacles).
 
     Entity tokens of every type are gathered from the flat observation in one indexing step into
     a common width: the type's fields, zero-padded, then a one-hot of the type. One linear layer on
@@ -62,7 +62,8 @@ class EntityEncoder(nn.Module):
                 index.append(fields + [zero] * (width - block.width) + flags)
                 known = block.start + token * block.width + layout.field_index("targets", "known")
                 visible.append(known if block is layout.targets else one)  # only targets can be unseen
-        own = list(range(layout.own.start, layout.own.stop)) + list(range(layout.walls.start, layout.walls.stop))
+        own_blocks = [layout.own, layout.walls] + ([] if layout.search is None else [layout.search])
+        own = [column for block in own_blocks for column in range(block.start, block.stop)]
         self.register_buffer("entity_index", th.tensor(index, dtype=th.long), persistent=False)
         self.register_buffer("visible_index", th.tensor(visible, dtype=th.long), persistent=False)
         self.register_buffer("own_index", th.tensor(own, dtype=th.long), persistent=False)

@@ -137,8 +137,8 @@ class MAPPOPolicy(BasePolicy):
     :param action_space: one agent's action space (a Box in [-1, 1]; SB3 clips the Gaussian's samples to it).
     :param lr_schedule: learning rate schedule.
     :param layout_counts: ``(uavs, targets, obstacles)`` of the observation layout, which
-        ``ObservationLayout.build`` rebuilds; set by the algorithm from the env. Plain numbers, so that
-        a saved model holds no pickled layout.
+        ``ObservationLayout.build`` rebuilds, and a fourth count, 1, where it has the searched ground;
+        set by the algorithm from the env. Plain numbers, so that a saved model holds no pickled layout.
     :param embed_dim: size of the entity embeddings and attention values; a multiple of ``n_heads``.
     :param n_heads: attention heads.
     :param net_arch: hidden layers of the actor's and the value's heads, a list for both or
@@ -157,7 +157,7 @@ class MAPPOPolicy(BasePolicy):
         observation_space: spaces.Box,
         action_space: spaces.Box,
         lr_schedule: Schedule,
-        layout_counts: tuple[int, int, int] | list[int],
+        layout_counts: tuple[int, ...] | list[int],
         embed_dim: int = 64,
         n_heads: int = 4,
         net_arch: list[int] | dict[str, list[int]] | None = None,
@@ -172,9 +172,12 @@ class MAPPOPolicy(BasePolicy):
             raise ValueError("use_sde=True is not supported by MAPPO's policy: it explores with a state-independent std")
         super().__init__(observation_space, action_space, optimizer_class=optimizer_class, optimizer_kwargs=optimizer_kwargs)
         self.layout_counts = tuple(int(c) for c in layout_counts)
-        if len(self.layout_counts) != 3:
-            raise ValueError(f"layout_counts={layout_counts!r} is invalid: must be (uavs, targets, obstacles)")
-        self.obs_layout = ObservationLayout.build(*self.layout_counts)
+        if len(self.layout_counts) not in (3, 4) or self.layout_counts[3:] not in ((), (1,)):
+            raise ValueError(
+                f"layout_counts={layout_counts!r} is invalid: must be (uavs, targets, obstacles), or with a 1 after "
+                "them for the searched ground"
+            )
+        self.obs_layout = ObservationLayout.build(*self.layout_counts[:3], len(self.layout_counts) == 4)
         if self.obs_layout.size != observation_space.shape[0]:
             raise ValueError(
                 f"layout_counts={self.layout_counts} give {self.obs_layout.size} values but the observation space has "

@@ -184,16 +184,19 @@ def layout_to_dict(layout: ObservationLayout) -> dict[str, dict[str, Any]]:
 
 
 def layout_from_dict(data: Mapping[str, Mapping[str, Any]]) -> ObservationLayout:
-    """The :class:`ObservationLayout` written by :func:`layout_to_dict` (e.g. from a file's metadata)."""
+    """The :class:`ObservationLayout` written by :func:`layout_to_dict` (e.g. from a file's metadata); the
+    searched-ground block is there only where the layout has it."""
     names = [f.name for f in dataclasses.fields(ObservationLayout)]
-    if sorted(data) != sorted(names):
-        raise ValueError(f"observation layout has blocks {sorted(data)}; expected {names}")
+    required = [name for name in names if name != "search"]
+    if not set(required) <= set(data) <= set(names):
+        raise ValueError(f"observation layout has blocks {sorted(data)}; expected {required} (and optionally 'search')")
     return ObservationLayout(
         **{
             name: EntityBlock(
                 str(data[name]["name"]), int(data[name]["start"]), int(data[name]["count"]), tuple(data[name]["fields"])
             )
             for name in names
+            if name in data
         }
     )
 
@@ -212,15 +215,14 @@ def _model_layout(model: BaseAlgorithm, name: str, config: RoundupConfig | None,
     if not isinstance(space, spaces.Box) or len(space.shape) != 1:
         raise ValueError(f"observation space {space} is not supported: ONNX export needs a flat Box (one UAV's vector)")
     described = f"scenario={scenario!r}"
-    expected = None if config is None else ObservationLayout.build(config.n_uavs, config.n_targets, config.n_obstacles)
+    expected = None if config is None else ObservationLayout.of(config)
     if name in ("gcmsa", "maddpg", "mappo"):
         layout = model.obs_layout
         if config is not None and expected != layout:
             raise ValueError(
-                f"{described} gives observations of {expected.size} values ({config.n_uavs} UAVs, "
-                f"{config.n_targets} targets, {config.n_obstacles} obstacles), but the model was trained on "
-                f"{layout.size} ({layout.teammates.count + 1} UAVs, {layout.targets.count} targets, "
-                f"{layout.obstacles.count} obstacles): pass the scenario (and env_kwargs) it was trained on"
+                f"{described} gives observations of {expected.size} values ({config.n_uavs} UAVs: "
+                f"{expected.describe()}), but the model was trained on {layout.size} ({layout.teammates.count + 1} "
+                f"UAVs: {layout.describe()}): pass the scenario (and env_kwargs) it was trained on"
             )
         return layout
     if config is None or expected is None:

@@ -107,7 +107,7 @@ def load_for_scenario(
     model = load_saved(algo_class(algo), path, "model")
     cfg = make_config(env_id, **(env_kwargs or {}))
     shown = parse_view(view)
-    layout = ObservationLayout.build(cfg.n_uavs, cfg.n_targets, cfg.n_obstacles) if shown is None else shown.bind(cfg).layout
+    layout = ObservationLayout.of(cfg) if shown is None else shown.bind(cfg).layout
     seen = env_id if shown is None else f"{env_id} through the view {shown.describe()}"
     trained = getattr(model, "obs_layout", None)
     if trained is not None and trained != layout:
