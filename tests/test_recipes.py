@@ -74,6 +74,9 @@ def test_curricula_keep_the_presets_budget_in_episodes():
         for preset, budget in (("roundup-6v2", 2_400_000), ("roundup-8v2", 3_200_000))
     ]
     assert plans[0].key == plans[1].key
+    record = get_recipe("mappo-search-record")
+    assert [stage.env_kwargs["observe_search"] for stage in record.stages] == [True, True]
+    assert plan(record, "roundup-6v2", 0, 7_200_000)[0].key != plans[0].key  # another observation: another run
     rehearsal = get_recipe("gcmsa-rehearsal")
     assert rehearsal.budgets("roundup-6v2") == (400_000, 600_000, 1_200_000)
     assert rehearsal.stage_hyperparams(1) == {"critic_warmup": 3000, "actor_anchor": 0.3}
@@ -253,6 +256,26 @@ def test_the_test_split_scores_a_finished_recipe_once_and_reads_it_back(tmp_path
     assert again[0].success == first[0].success and json.loads(path.read_text()) == record
     with pytest.raises(ValueError, match=rf"{path} scored seeds \[0\].*a changed recipe needs a new name"):
         compare(["cheap-td3-4v1-view"], "roundup-6v2", **{**kwargs, "seeds": 2}, split="test", test_episodes=3)
+
+
+def test_a_recipe_that_observes_the_searched_ground_is_scored_with_it_on_the_presets_reward(tmp_path, cheap_recipes):
+    stage = {"observe_search": True, "search_cell": 1250.0, "reward_coverage": 5.0}
+    recipe = {
+        "description": "mappo, the searched ground observed",
+        "algo": "mappo",
+        "hyperparams": {"n_envs": 2, "n_steps": 8, "batch_size": 8, "n_epochs": 1},
+        "stages": [{"env_kwargs": stage}],
+    }
+    (cheap_recipes / "cheap-mappo-search.yml").write_text(yaml.safe_dump(recipe))
+    log = tmp_path / "logs"
+    kwargs = dict(seeds=1, n_timesteps=96, log_folder=log, n_episodes=2, eval_freq=48, verbose=0)
+    compare(["cheap-mappo-search"], "roundup-3v1", **kwargs)
+    compare(["cheap-mappo-search"], "roundup-3v1", **kwargs, split="test", test_episodes=2)
+    (run,) = (log / "mappo").iterdir()
+    (validation,) = [json.loads(path.read_text()) for path in (run / "scores").iterdir()]
+    (test,) = json.loads(split_record_path(log, "roundup-3v1", "cheap-mappo-search").read_text())["seeds"]
+    # The model reads the searched ground, so it plays with it; the reward and arena are the preset's.
+    assert validation["observation"] == test["observation"] == {"observe_search": True, "search_cell": 1250.0}
 
 
 def test_train_through_a_view_and_evaluate_through_it(tmp_path, capsys):

@@ -207,6 +207,16 @@ class RoundupConfig:
         return dataclasses.asdict(self)
 
 
+#: The fields that change what a UAV observes rather than the task: a recipe whose last stage sets them
+#: is scored on its preset with them (the model reads nothing else), its reward and arena the preset's.
+OBSERVATION_FIELDS = ("observe_search", "search_cell")
+
+
+def observation_overrides(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The :data:`OBSERVATION_FIELDS` among ``env_kwargs``."""
+    return {name: value for name, value in env_kwargs.items() if name in OBSERVATION_FIELDS}
+
+
 def _check_keys(overrides: dict[str, Any]) -> None:
     allowed = {f.name for f in dataclasses.fields(RoundupConfig)}
     unknown = sorted(set(overrides) - allowed)

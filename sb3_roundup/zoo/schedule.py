@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from sb3_roundup.env.config import observation_overrides
 from sb3_roundup.zoo.averaging import average_actor, averaged_model_path, checkpoints_from
 from sb3_roundup.zoo.callbacks import read_latest
 from sb3_roundup.zoo.hyperparams import build_experiment
@@ -143,7 +144,8 @@ class Scheduler:
         return lambda run: self._holds(run, recipe, stage, model_name)
 
     def _scored(self, recipe: Recipe, preset: str, run: Path, model_name: str, key: str) -> Scored:
-        return Scored(run, recipe.algo, run / model_name, preset, recipe.view, key)
+        observation = observation_overrides(recipe.stages[-1].env_kwargs)  # (its reward and arena: the preset's)
+        return Scored(run, recipe.algo, run / model_name, preset, recipe.view, key, observation)
 
     def _holds(self, run: Path, recipe: Recipe, stage: StagePlan, model_name: str) -> bool:
         """Whether a finished run holds the model ``model_name`` a later stage or a score needs (an

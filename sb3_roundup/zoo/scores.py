@@ -14,7 +14,7 @@ from __future__ import annotations
 import datetime
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +32,8 @@ SCORES = "scores"
 @dataclass(frozen=True)
 class Scored:
     """What a recipe's seed is scored as: ``model`` (a file of the run folder ``run``, which may be gone)
-    of ``algo``, played on ``preset`` through ``view``; ``run_key`` the run's key."""
+    of ``algo``, played on ``preset`` through ``view``, with the observation options ``observation``
+    (``RoundupConfig.OBSERVATION_FIELDS`` of the recipe's last stage); ``run_key`` the run's key."""
 
     run: Path
     algo: str
@@ -40,6 +41,7 @@ class Scored:
     preset: str
     view: ReductionView | None
     run_key: str
+    observation: dict[str, Any] = field(default_factory=dict)
 
 
 def view_label(view: ReductionView | None) -> str:
@@ -75,8 +77,8 @@ def play(scored: Scored, seed: int, episodes: int) -> EpisodeStats:
     """Play the model on ``episodes`` episodes of its preset seeded ``seed + k``, through its view."""
     if not scored.model.exists():
         raise ValueError(f"{scored.model} does not exist: the run kept neither this model nor a score of these episodes")
-    model = load_for_scenario(scored.algo, scored.model, scored.preset, view=scored.view)
-    config = make_config(scored.preset)
+    model = load_for_scenario(scored.algo, scored.model, scored.preset, scored.observation, view=scored.view)
+    config = make_config(scored.preset, **scored.observation)
     return run_episodes(config, play_policy(model, config, scored.view), episodes, seed=seed)
 
 
@@ -92,6 +94,7 @@ def score_record(scored: Scored, split: str, seed: int, stats: EpisodeStats) -> 
         "model": scored.model.name,
         "model_sha256": file_digest(scored.model),
         "run_key": scored.run_key,
+        **({"observation": scored.observation} if scored.observation else {}),
         "success_rate": summary["success_rate"],
         "success_ci95": list(summary["success_ci95"]),
         "team_reward": summary["mean_team_reward"],

@@ -101,6 +101,7 @@ def score_recipe(
                 "seed": seed,
                 "run": str(model.run),
                 **{k: record[k] for k in ("run_key", "model", "model_sha256", "view", "success_rate", "success_ci95")},
+                **{k: record[k] for k in ("observation",) if k in record},
                 "team_reward": record["team_reward"],
                 "successes": record["successes"],
             }
