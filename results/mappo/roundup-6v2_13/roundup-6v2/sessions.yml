@@ -10,3 +10,9 @@
   machine: AMD EPYC, 2 cores
   torch_threads: 1
   device: cpu
+- steps_from: 11635200
+  steps_to: 13445760
+  wall_seconds: 1536.0
+  machine: AMD EPYC, 2 cores
+  torch_threads: 1
+  device: cpu
