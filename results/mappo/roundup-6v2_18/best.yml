@@ -1,0 +1,2 @@
+success_rate: 0.34
+timesteps: 1443840

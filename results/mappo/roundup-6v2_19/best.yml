@@ -1,0 +1,2 @@
+success_rate: 0.22
+timesteps: 360960

@@ -1,0 +1,6 @@
+- steps_from: 0
+  steps_to: 3020800
+  wall_seconds: 959.5
+  machine: AMD EPYC, 2 cores
+  torch_threads: 1
+  device: cpu

@@ -1,0 +1,2 @@
+success_rate: 0.2
+timesteps: 723456

@@ -1,0 +1,2 @@
+success_rate: 0.26
+timesteps: 0
