@@ -1,0 +1,2 @@
+success_rate: 0.76
+timesteps: 2406400

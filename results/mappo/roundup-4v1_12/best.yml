@@ -1,0 +1,2 @@
+success_rate: 0.68
+timesteps: 1925120

@@ -1,0 +1,2 @@
+success_rate: 0.3
+timesteps: 241152
