@@ -233,12 +233,9 @@ def stated_layout(data: dict[str, Any], refuse: Any) -> ObservationLayout:
         counts[block] = int(found.group(1))
     if counts["teammates"] < 1 or counts["own"] != 1 or counts["walls"] != 1:
         raise refuse(f"its observation layout has blocks {counts}, not a roundup layout")
-    search = entry.get("search")  # none in files saved before the searched-ground block, "None" without it
-    search = None if search in (None, "None") else search
-    if search is not None and not (isinstance(search, str) and re.search(r"\bcount=1\b", search)):
-        raise refuse(f"its observation layout's search block {str(search)[:80]!r} cannot be read")
-    layout = ObservationLayout.build(counts["teammates"] + 1, counts["targets"], counts["obstacles"], search is not None)
-    blocks = (*_LAYOUT_BLOCKS, "search") if search is not None else _LAYOUT_BLOCKS
+    search = entry.get("search") is not None  # (absent from files saved before the searched-ground block)
+    layout = ObservationLayout.build(counts["teammates"] + 1, counts["targets"], counts["obstacles"], search)
+    blocks = (*_LAYOUT_BLOCKS, "search") if search else _LAYOUT_BLOCKS
     differing = [block for block in blocks if repr(getattr(layout, block)) != entry[block]]
     if differing:
         raise refuse(f"its observation layout's blocks {differing} are not those of this release's layouts")
